@@ -139,6 +139,21 @@ pub struct ForcePlate {
     pub channels: PlateChannels,
 }
 
+/// A ground reaction already resolved into force, CoP and free moment by the exporting software
+/// (OpenSim MOT/STO, some vendor CSVs): lab frame, force **on the body**.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct WrenchStream {
+    pub label: String,
+    /// The foot (or belt) the file assigns this reaction to, when it says.
+    pub side: Option<Side>,
+    pub time: TimeBase,
+    pub grf_n: Vec<[f64; 3]>,
+    /// NaN where the file's CoP is undefined (unloaded).
+    pub cop_m: Vec<[f64; 3]>,
+    /// Free moment about the lab vertical, N·m.
+    pub free_moment_nm: Vec<f64>,
+}
+
 /// An extra analog channel (belt speed, EMG, a trigger) with its unit.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct AnalogChannel {
@@ -161,6 +176,8 @@ pub struct FileEvent {
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct Trial {
     pub plates: Vec<ForcePlate>,
+    /// Reactions given already resolved (files without raw plate channels).
+    pub wrenches: Vec<WrenchStream>,
     pub markers: Option<MarkerSet>,
     pub analogs: Vec<AnalogChannel>,
     pub events: Vec<FileEvent>,

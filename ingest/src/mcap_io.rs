@@ -1,0 +1,1 @@
+//! MCAP trials: gaitlab's JSON schemas in and out, foreign MCAPs listed (being written).
