@@ -1,1 +1,94 @@
-fn main() {}
+//! `gaitlab`: the command-line front of the workspace.
+//!
+//! Each subcommand lives in `commands/`; this file only parses arguments and maps outcomes to
+//! exit codes (docs/outputs.md): 0 success, 1 usage or input error, 2 some sessions failed in a
+//! batch, 3 the command is not available in this build.
+//!
+//! The CLI holds no science: it calls the library crates and writes what they return.
+
+mod atomic;
+mod batch;
+mod commands;
+mod tables;
+
+use clap::{Parser, Subcommand};
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+#[derive(Parser)]
+#[command(
+    name = "gaitlab",
+    version,
+    about = "Treadmill gait sessions to trusted metrics, a fitted walking model, reports and controller parameters",
+    long_about = "gaitlab takes a rehabilitation lab's treadmill sessions (force plates + motion capture: \
+C3D, force-plate CSV, OpenSim TRC/MOT, MCAP) to gait metrics, the thesis's gait-progression angle and \
+push-off impulse, a subject-specific walking model, reports, and the parameters an exoskeleton controller loads.\n\n\
+Conventions (lab frame, filters, thresholds, units) are in docs/ and repeated in every output."
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Discover session folders, validate them and run the pipeline over each.
+    Run(commands::run::RunArgs),
+    /// Ingest + analysis of sessions: tables and summary.json per session.
+    Process(commands::process::ProcessArgs),
+    /// Describe a lab file: format, rates, channels, markers, plates, events.
+    Inspect(commands::NotBuiltArgs),
+    /// Convert a trial file to OpenSim's TRC (markers) and MOT (ground reactions).
+    Convert(commands::NotBuiltArgs),
+    /// Zero-lag Butterworth filtering of CSV columns.
+    Filter(commands::filter::FilterArgs),
+    /// Simulate the asymmetric biped walking model.
+    Simulate(commands::NotBuiltArgs),
+    /// Design a stable periodic gait of the model (`gait design`) or draw one (`gait show`).
+    Gait(commands::NotBuiltArgs),
+    /// Run the thesis's gait-stabilisation and speed-modulation scenarios.
+    Scenario(commands::NotBuiltArgs),
+    /// Fit the walking model to a subject's session.
+    Fit(commands::NotBuiltArgs),
+    /// Export fitted controller parameters for a gait-training robot.
+    Export(commands::NotBuiltArgs),
+    /// Regenerate the bundled synthetic sample sessions (byte-identical to the committed ones).
+    SampleData {
+        /// Folder to write the sessions into (created; must not be an input folder).
+        #[arg(long)]
+        out: PathBuf,
+    },
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let name = |c: &Command| match c {
+        Command::Process(_) => "process",
+        Command::Inspect(_) => "inspect",
+        Command::Convert(_) => "convert",
+        Command::Filter(_) => "filter",
+        Command::Simulate(_) => "simulate",
+        Command::Gait(_) => "gait",
+        Command::Scenario(_) => "scenario",
+        Command::Fit(_) => "fit",
+        Command::Export(_) => "export",
+        Command::Run(_) => "run",
+        Command::SampleData { .. } => "sample-data",
+    };
+    let command_name = name(&cli.command);
+    let outcome = match cli.command {
+        Command::Run(args) => commands::run::run(&args),
+        Command::Process(args) => commands::process::run(&args),
+        Command::Filter(args) => commands::filter::run(&args),
+        Command::SampleData { out } => commands::sample_data::run(&out),
+        _ => Err(commands::Failure::NotBuilt(command_name)),
+    };
+    match outcome {
+        Ok(commands::Outcome::AllOk) => ExitCode::SUCCESS,
+        Ok(commands::Outcome::SomeFailed) => ExitCode::from(2),
+        Err(failure) => {
+            eprintln!("gaitlab {command_name}: {failure}");
+            ExitCode::from(failure.exit_code())
+        }
+    }
+}
