@@ -275,3 +275,93 @@ mod tests {
         assert!(c[1].crossover && !c[0].crossover && !c[2].crossover);
     }
 }
+
+/// Kinematic gait events (Zeni, Richards & Higginson 2008) for trials without usable plates:
+/// heel strike at each maximum of the heel's position relative to the pelvis along the
+/// progression direction, toe-off at each minimum of the toe's. The progression direction is
+/// found from the data: the horizontal axis (lab x or z) along which the heel–pelvis distance
+/// oscillates most, signed so that the foot moves backward relative to the pelvis for most of
+/// the time (stance, at belt speed, lasts longer than swing).
+pub fn kinematic_contacts(
+    heel_m: &[[f64; 3]],
+    toe_m: &[[f64; 3]],
+    pelvis_m: &[[f64; 3]],
+    time: &TimeBase,
+    side: Side,
+    s: &EventSettings,
+) -> Vec<Contact> {
+    let n = heel_m.len().min(toe_m.len()).min(pelvis_m.len());
+    let rel = |m: &[[f64; 3]], k: usize| -> Vec<f64> { (0..n).map(|i| m[i][k] - pelvis_m[i][k]).collect() };
+    let spread = |v: &[f64]| {
+        let f: Vec<f64> = v.iter().copied().filter(|x| x.is_finite()).collect();
+        f.iter().copied().fold(f64::NEG_INFINITY, f64::max) - f.iter().copied().fold(f64::INFINITY, f64::min)
+    };
+    let axis = if spread(&rel(heel_m, 0)) >= spread(&rel(heel_m, 2)) { 0 } else { 2 };
+    let heel = rel(heel_m, axis);
+    let mut vel: Vec<f64> = heel.windows(2).map(|w| w[1] - w[0]).filter(|d| d.is_finite()).collect();
+    vel.sort_by(f64::total_cmp);
+    let sign = if vel.get(vel.len() / 2).copied().unwrap_or(-1.0) <= 0.0 { 1.0 } else { -1.0 };
+    let heel: Vec<f64> = heel.iter().map(|x| sign * x).collect();
+    let toe: Vec<f64> = rel(toe_m, axis).iter().map(|x| sign * x).collect();
+    // Extrema at least half a minimal stance apart: a window of ±min_stance/2.
+    let half = ((0.5 * s.min_stance_s * time.rate_hz).round() as usize).max(1);
+    let extrema = |v: &[f64], max: bool| -> Vec<usize> {
+        (half..n.saturating_sub(half))
+            .filter(|&i| {
+                let x = v[i];
+                x.is_finite()
+                    && (i - half..=i + half).all(|j| j == i || (v[j].is_finite() && if max { v[j] < x } else { v[j] > x }))
+            })
+            .collect()
+    };
+    let strikes = extrema(&heel, true);
+    let offs = extrema(&toe, false);
+    let mut out = Vec::new();
+    for &hs in &strikes {
+        // The stance ends at the first toe-off after the strike, before the next strike.
+        let next_hs = strikes.iter().copied().find(|&x| x > hs).unwrap_or(n);
+        if let Some(&to) = offs.iter().find(|&&to| to > hs && to < next_hs) {
+            out.push(Contact {
+                plate: usize::MAX,
+                plate_side: side,
+                start_s: time.time_s(hs),
+                end_s: time.time_s(to),
+                start_index: hs,
+                end_index: to,
+                starts_cut: false,
+                ends_cut: false,
+                crossover: false,
+            });
+        }
+    }
+    out
+}
+
+#[cfg(test)]
+mod kinematic_tests {
+    use super::*;
+
+    #[test]
+    fn zeni_events_on_a_treadmill_gait_walking_along_minus_z() {
+        // Progression along −z (a lab whose axes were not mapped): heel relative to pelvis
+        // oscillates ±0.3 m with period 1.1 s; stance 60 % (slow backward), swing 40 % (fast).
+        let tb = TimeBase { rate_hz: 100.0, first_time_s: 0.0 };
+        let period = 1.1;
+        let n = 800;
+        let pos = |t: f64| {
+            let ph = (t / period).fract();
+            // Forward-most (+0.3) at ph = 0 (heel strike), back-most (−0.3) at ph = 0.6 (toe-off).
+            if ph < 0.6 { 0.3 - 0.6 * ph / 0.6 } else { -0.3 + 0.6 * (ph - 0.6) / 0.4 }
+        };
+        let heel: Vec<[f64; 3]> = (0..n).map(|i| [0.0, 0.05, -pos(tb.time_s(i))]).collect();
+        let toe: Vec<[f64; 3]> = (0..n).map(|i| [0.0, 0.05, -pos(tb.time_s(i)) - 0.2]).collect();
+        let pelvis = vec![[0.0, 1.0, 0.0]; n];
+        let c = kinematic_contacts(&heel, &toe, &pelvis, &tb, Side::Right, &EventSettings::default());
+        assert!(c.len() >= 6, "{c:?}");
+        for k in &c {
+            let ph = (k.start_s / period).fract();
+            assert!(ph.min(1.0 - ph) < 0.011, "heel strike at phase {ph}");
+            assert!((k.duration_s() - 0.66).abs() < 0.011, "stance {}", k.duration_s());
+        }
+    }
+}

@@ -11,10 +11,12 @@
 //!
 //! Values that cannot be computed are `None` with a warning saying why, never NaN.
 
-use crate::events::{Contact, EventSettings, detect_contacts, flag_crossovers};
+use crate::events::{Contact, EventSettings, detect_contacts, flag_crossovers, kinematic_contacts};
 use crate::filter::{FilterSettings, KINEMATIC_CUTOFF_HZ, KINETIC_CUTOFF_HZ, zero_lag_lowpass};
 use crate::kinematics::{JointAngles, Landmarks, joint_angles};
-use crate::progression::{Trajectory, theta_at_toe_off};
+use crate::progression::{
+    COORDINATION_POINTS, CoordinationCurve, CurveSimilarity, Trajectory, normalised_phase, resample_on_phase, similarity, theta, theta_at_toe_off,
+};
 use crate::pushoff::{effective_pushoff_impulse, propulsion};
 use crate::strides::{MeanCycle, Stride, StrideSet, mean_cycle, normalise, sample_at, segment};
 use gaitlab_ingest::forceplate::lab_wrench;
@@ -141,6 +143,8 @@ pub struct TrialAnalysis {
     pub metrics: TrialMetrics,
     pub strides: Vec<StrideMetrics>,
     pub cycles: BTreeMap<Side, SideCycles>,
+    /// Assisted hip and knee against the unassisted θ (thesis Fig. 14); absent without markers.
+    pub coordination: Option<CoordinationCurve>,
     pub warnings: Vec<String>,
 }
 
@@ -267,9 +271,6 @@ fn sources(trial: &Trial, lab: &Lab, s: &AnalysisSettings, warnings: &mut Vec<St
             .collect();
         out.push(Source { side, time: ws.time, grf, cop });
     }
-    if out.is_empty() {
-        return Err("no force plate is mapped to a side in lab.plates".into());
-    }
     Ok(out)
 }
 
@@ -367,17 +368,6 @@ pub fn analyse_trial(trial: &Trial, cfg: &TrialConfig, subject: &Subject, lab: &
     let bw = subject.body_mass_kg * G_M_S2;
     let srcs = sources(trial, lab, s, &mut warnings).map_err(err)?;
 
-    // Contacts of every source, cross-overs judged over all of them.
-    let mut contacts: Vec<Contact> = Vec::new();
-    for (i, src) in srcs.iter().enumerate() {
-        contacts.extend(detect_contacts(&src.grf[1], &src.time, i, src.side, &s.events));
-    }
-    let crossovers = flag_crossovers(&mut contacts, &s.events);
-    if crossovers > 0 {
-        warnings.push(format!("{crossovers} cross-over contact(s) (both feet on one belt) found; their strides are excluded"));
-    }
-    let stride_sets: BTreeMap<Side, StrideSet> = Side::BOTH.iter().map(|&side| (side, segment(&contacts, side, &s.events))).collect();
-
     // Markers and angles.
     let mut landmarks = BTreeMap::new();
     let mut angles: BTreeMap<Side, JointAngles> = BTreeMap::new();
@@ -396,6 +386,27 @@ pub fn analyse_trial(trial: &Trial, cfg: &TrialConfig, subject: &Subject, lab: &
             }
         }
     }
+    // Contacts of every source, cross-overs judged over all of them; without plates, events
+    // from the markers (Zeni et al. 2008).
+    let mut contacts: Vec<Contact> = Vec::new();
+    for (i, src) in srcs.iter().enumerate() {
+        contacts.extend(detect_contacts(&src.grf[1], &src.time, i, src.side, &s.events));
+    }
+    if srcs.is_empty() {
+        if landmarks.is_empty() {
+            return Err(err("no force plate is mapped to a side in lab.plates and there are no markers to find events from".into()));
+        }
+        warnings.push("no force plates: gait events from the markers (Zeni et al. 2008); no GRF, push-off or θ".into());
+        for (side, l) in &landmarks {
+            contacts.extend(kinematic_contacts(&l.heel, &l.toe, &l.pelvis, &l.time, *side, &s.events));
+        }
+    }
+    let crossovers = flag_crossovers(&mut contacts, &s.events);
+    if crossovers > 0 {
+        warnings.push(format!("{crossovers} cross-over contact(s) (both feet on one belt) found; their strides are excluded"));
+    }
+    let stride_sets: BTreeMap<Side, StrideSet> = Side::BOTH.iter().map(|&side| (side, segment(&contacts, side, &s.events))).collect();
+
     if let (Some(m), Some(src)) = (&trial.markers, srcs.first()) {
         let marker_end = m.time.time_s(m.frames().saturating_sub(1));
         let force_end = src.time.time_s(src.grf[1].len().saturating_sub(1));
@@ -424,10 +435,12 @@ pub fn analyse_trial(trial: &Trial, cfg: &TrialConfig, subject: &Subject, lab: &
         let mut ankle_c = Vec::new();
         for st in &set.used {
             let c = &contacts[st.contact];
-            let src = &srcs[c.plate];
+            let src = srcs.get(c.plate);
             rows.push(stride_metrics(st, c, src, side, &landmarks, &angles, bw));
-            grf_v.push(normalise(&src.grf[1], &src.time, st.heel_strike_s, st.next_heel_strike_s).map(|x| x / bw));
-            grf_ap.push(normalise(&src.grf[0], &src.time, st.heel_strike_s, st.next_heel_strike_s).map(|x| x / bw));
+            if let Some(src) = src {
+                grf_v.push(normalise(&src.grf[1], &src.time, st.heel_strike_s, st.next_heel_strike_s).map(|x| x / bw));
+                grf_ap.push(normalise(&src.grf[0], &src.time, st.heel_strike_s, st.next_heel_strike_s).map(|x| x / bw));
+            }
             if let (Some(a), Some(l)) = (angles.get(&side), landmarks.get(&side)) {
                 let deg = |v: &[f64]| normalise(v, &l.time, st.heel_strike_s, st.next_heel_strike_s).map(f64::to_degrees);
                 hip_c.push(deg(&a.hip_flexion_rad));
@@ -451,14 +464,69 @@ pub fn analyse_trial(trial: &Trial, cfg: &TrialConfig, subject: &Subject, lab: &
         }
     }
     let metrics = trial_metrics(cfg, speed, belt, &rows, &stride_sets, bw);
-    Ok(TrialAnalysis { metrics, strides: rows, cycles, warnings })
+    let coordination = coordination_curve(subject.pushoff_side, &stride_sets, &contacts, &srcs, &landmarks, &angles);
+    Ok(TrialAnalysis { metrics, strides: rows, cycles, coordination, warnings })
 }
 
+
+/// The coordination curve over the unassisted side's used strides: during each unassisted
+/// single support (the assisted swing, from the assisted toe-off to the assisted heel strike),
+/// s = (θ − θ_s)/(θ_f − θ_s) with θ of the unassisted stance leg at every marker frame.
+fn coordination_curve(
+    unassisted: Side,
+    sets: &BTreeMap<Side, StrideSet>,
+    contacts: &[Contact],
+    srcs: &[Source],
+    landmarks: &BTreeMap<Side, Landmarks>,
+    angles: &BTreeMap<Side, JointAngles>,
+) -> Option<CoordinationCurve> {
+    let (lu, aa, la) = (landmarks.get(&unassisted)?, angles.get(&unassisted.other())?, landmarks.get(&unassisted.other())?);
+    let (hx, hy): (Vec<f64>, Vec<f64>) = lu.hip.iter().map(|p| (p[0], p[1])).unzip();
+    let hip = Trajectory { time: &lu.time, x_m: &hx, y_m: &hy };
+    let mut curves = Vec::new();
+    for st in &sets[&unassisted].used {
+        let Some(src) = srcs.get(contacts[st.contact].plate) else { continue };
+        let cop_at = |t: f64| {
+            let i = ((t - src.time.first_time_s) * src.time.rate_hz).round();
+            if i >= 0.0 && (i as usize) < src.cop.len() { src.cop[i as usize] } else { [f64::NAN; 3] }
+        };
+        let (t0, t1) = (st.other_toe_off_s, st.other_heel_strike_s);
+        let (th_s, th_f) = (theta(cop_at(t0), hip.at(t0)), theta(cop_at(t1), hip.at(t1)));
+        if !(th_s.is_finite() && th_f.is_finite()) || th_s == th_f {
+            continue;
+        }
+        let f0 = ((t0 - la.time.first_time_s) * la.time.rate_hz).ceil().max(0.0) as usize;
+        let f1 = (((t1 - la.time.first_time_s) * la.time.rate_hz).floor().max(0.0) as usize).min(la.frames().saturating_sub(1));
+        let mut samples: Vec<(f64, f64, f64)> = (f0..=f1)
+            .filter_map(|f| {
+                let t = la.time.time_s(f);
+                let s = normalised_phase(theta(cop_at(t), hip.at(t)), th_s, th_f);
+                let (h, k) = (aa.hip_flexion_rad.get(f)?.to_degrees(), aa.knee_flexion_rad.get(f)?.to_degrees());
+                (s.is_finite() && h.is_finite() && k.is_finite()).then_some((s, h, k))
+            })
+            .collect();
+        if samples.len() >= 5 {
+            curves.push(resample_on_phase(&mut samples));
+        }
+    }
+    if curves.is_empty() {
+        return None;
+    }
+    let avg = |f: fn(&(f64, f64)) -> f64| -> Vec<f64> {
+        (0..COORDINATION_POINTS).map(|j| mean(curves.iter().map(|c| f(&c[j]))).unwrap_or(f64::NAN)).collect()
+    };
+    Some(CoordinationCurve {
+        s: (0..COORDINATION_POINTS).map(|j| j as f64 / (COORDINATION_POINTS - 1) as f64).collect(),
+        hip_flexion_deg: avg(|p| p.0),
+        knee_flexion_deg: avg(|p| p.1),
+        strides: curves.len(),
+    })
+}
 
 fn stride_metrics(
     st: &Stride,
     c: &Contact,
-    src: &Source,
+    src: Option<&Source>,
     side: Side,
     landmarks: &BTreeMap<Side, Landmarks>,
     angles: &BTreeMap<Side, JointAngles>,
@@ -481,9 +549,10 @@ fn stride_metrics(
         ),
         _ => (None, None),
     };
-    let peaks = grf_peaks(src, c, bw);
-    let prop = propulsion(&src.grf[0], &src.time, c.start_index, c.end_index, c.end_s).map(|p| p.impulse_n_s);
-    let theta_f = landmarks.get(&side).and_then(|l| {
+    let peaks = src.map_or([None; 5], |src| grf_peaks(src, c, bw));
+    let prop = src.and_then(|src| propulsion(&src.grf[0], &src.time, c.start_index, c.end_index, c.end_s)).map(|p| p.impulse_n_s);
+    let theta_f = src.and_then(|src| {
+        let l = landmarks.get(&side)?;
         let (hx, hy): (Vec<f64>, Vec<f64>) = l.hip.iter().map(|p| (p[0], p[1])).unzip();
         let hip = Trajectory { time: &l.time, x_m: &hx, y_m: &hy };
         theta_at_toe_off(&src.cop, &src.time, c.start_index, c.end_index, &hip)
@@ -620,6 +689,14 @@ pub enum CorrelationResult {
     Undefined { n: usize, undefined: String },
 }
 
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct TrialSimilarity {
+    pub trial: String,
+    pub reference: String,
+    #[serde(flatten)]
+    pub similarity: CurveSimilarity,
+}
+
 /// A session's summary.json (schema in docs/outputs.md).
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct SessionSummary {
@@ -627,6 +704,9 @@ pub struct SessionSummary {
     pub subject: SubjectSummary,
     pub trials: Vec<TrialMetrics>,
     pub correlation: CorrelationSummary,
+    /// Each trial's coordination curve against the Baseline's (the first trial when none is
+    /// named Baseline): how much the assisted side's coupling to θ changes with speed.
+    pub coordination_similarity: Vec<TrialSimilarity>,
     pub settings: AnalysisSettings,
     pub warnings: Vec<String>,
 }
@@ -657,8 +737,21 @@ pub fn summarise_session(id: &str, subject: &Subject, trials: &[(String, Result<
         Ok(c) => CorrelationResult::Defined(c),
         Err(u) => CorrelationResult::Undefined { n: x.len(), undefined: u.reason },
     };
+    let ok: Vec<(&String, &TrialAnalysis)> = trials.iter().filter_map(|(n, r)| r.as_ref().ok().map(|a| (n, a))).collect();
+    let reference = ok.iter().find(|(n, _)| n.eq_ignore_ascii_case("baseline")).or(ok.first()).copied();
+    let mut coordination_similarity = Vec::new();
+    if let Some((ref_name, ref_a)) = reference {
+        if let Some(rc) = &ref_a.coordination {
+            for (n, a) in &ok {
+                if let Some(c) = &a.coordination {
+                    coordination_similarity.push(TrialSimilarity { trial: n.to_string(), reference: ref_name.clone(), similarity: similarity(c, rc) });
+                }
+            }
+        }
+    }
     SessionSummary {
         id: id.to_string(),
+        coordination_similarity,
         subject: SubjectSummary { mass_kg: subject.body_mass_kg, height_m: subject.height_m, pushoff_side: side },
         trials: metrics,
         correlation: CorrelationSummary { x: "i_epo_bw_s", y: "speed_m_s", result },

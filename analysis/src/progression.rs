@@ -99,3 +99,89 @@ mod tests {
         assert_eq!(normalised_phase(0.5, 0.2, -0.2), 0.0);
     }
 }
+
+/// Points of a coordination curve over s ∈ [0, 1].
+pub const COORDINATION_POINTS: usize = 51;
+
+/// The thesis's coordination curves (Figure 14): the assisted side's hip and knee angles
+/// against the unassisted stance leg's θ, normalised to s ∈ [0, 1] over the unassisted single
+/// support (the assisted swing), averaged over strides.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct CoordinationCurve {
+    pub s: Vec<f64>,
+    pub hip_flexion_deg: Vec<f64>,
+    pub knee_flexion_deg: Vec<f64>,
+    pub strides: usize,
+}
+
+/// One stride's samples (s, hip, knee) resampled onto the uniform s grid by linear
+/// interpolation after sorting by s; grid points outside the stride's s range are NaN.
+pub fn resample_on_phase(samples: &mut [(f64, f64, f64)]) -> Vec<(f64, f64)> {
+    samples.sort_by(|a, b| a.0.total_cmp(&b.0));
+    (0..COORDINATION_POINTS)
+        .map(|j| {
+            let s = j as f64 / (COORDINATION_POINTS - 1) as f64;
+            let k = samples.partition_point(|p| p.0 < s);
+            let pick = |f: fn(&(f64, f64, f64)) -> f64| -> f64 {
+                if k < samples.len() && samples[k].0 == s {
+                    return f(&samples[k]);
+                }
+                if k == 0 || k >= samples.len() {
+                    return f64::NAN;
+                }
+                let (a, b) = (&samples[k - 1], &samples[k]);
+                let w = (s - a.0) / (b.0 - a.0);
+                f(a) + w * (f(b) - f(a))
+            };
+            (pick(|p| p.1), pick(|p| p.2))
+        })
+        .collect()
+}
+
+/// Similarity of two coordination curves: RMS difference and Pearson r of hip and of knee,
+/// over the points where both are defined.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct CurveSimilarity {
+    pub hip_rms_deg: Option<f64>,
+    pub knee_rms_deg: Option<f64>,
+    pub hip_r: Option<f64>,
+    pub knee_r: Option<f64>,
+}
+
+pub fn similarity(a: &CoordinationCurve, b: &CoordinationCurve) -> CurveSimilarity {
+    let one = |x: &[f64], y: &[f64]| {
+        let (xs, ys): (Vec<f64>, Vec<f64>) = x.iter().zip(y).filter(|(p, q)| p.is_finite() && q.is_finite()).map(|(p, q)| (*p, *q)).unzip();
+        if xs.is_empty() {
+            return (None, None);
+        }
+        let rms = (xs.iter().zip(&ys).map(|(p, q)| (p - q).powi(2)).sum::<f64>() / xs.len() as f64).sqrt();
+        (Some(rms), crate::stats::pearson(&xs, &ys).ok().map(|c| c.r))
+    };
+    let (hip_rms_deg, hip_r) = one(&a.hip_flexion_deg, &b.hip_flexion_deg);
+    let (knee_rms_deg, knee_r) = one(&a.knee_flexion_deg, &b.knee_flexion_deg);
+    CurveSimilarity { hip_rms_deg, knee_rms_deg, hip_r, knee_r }
+}
+
+#[cfg(test)]
+mod coordination_tests {
+    use super::*;
+
+    #[test]
+    fn phase_resampling_interpolates_and_leaves_uncovered_points_nan() {
+        // hip = 10 + 20 s, knee = 5 s², samples from s = 0.1 to 0.9 in reverse time order.
+        let mut v: Vec<(f64, f64, f64)> = (1..=9).rev().map(|k| {
+            let s = k as f64 / 10.0;
+            (s, 10.0 + 20.0 * s, 5.0 * s * s)
+        }).collect();
+        let r = resample_on_phase(&mut v);
+        assert!(r[0].0.is_nan() && r[50].0.is_nan());
+        // s = 0.5 is a sample; s = 0.26 lies between 0.2 and 0.3 (linear in hip: exact).
+        assert!((r[25].0 - 20.0).abs() < 1e-12 && (r[25].1 - 1.25).abs() < 1e-12);
+        assert!((r[13].0 - (10.0 + 20.0 * 0.26)).abs() < 1e-12);
+        let c = CoordinationCurve { s: vec![], hip_flexion_deg: r.iter().map(|p| p.0).collect(), knee_flexion_deg: r.iter().map(|p| p.1).collect(), strides: 1 };
+        let d = CoordinationCurve { hip_flexion_deg: c.hip_flexion_deg.iter().map(|h| h + 3.0).collect(), ..c.clone() };
+        let sim = similarity(&c, &d);
+        assert!((sim.hip_rms_deg.unwrap() - 3.0).abs() < 1e-12 && (sim.hip_r.unwrap() - 1.0).abs() < 1e-12);
+        assert_eq!(sim.knee_rms_deg, Some(0.0));
+    }
+}
