@@ -412,7 +412,7 @@ pub fn analyse_trial(trial: &Trial, cfg: &TrialConfig, subject: &Subject, lab: &
         let force_end = src.time.time_s(src.grf[1].len().saturating_sub(1));
         if marker_end + 0.5 < force_end || m.time.first_time_s > src.time.first_time_s + 0.5 {
             warnings.push(format!(
-                "markers cover {:.2}–{:.2} s of the {:.2}–{:.2} s force recording: marker-based values                  (angles, step length, θ, I_EPO) come from the strides inside it",
+                "markers cover {:.2}–{:.2} s of the {:.2}–{:.2} s force recording: marker-based values (angles, step length, θ, I_EPO) come from the strides inside it",
                 m.time.first_time_s, marker_end, src.time.first_time_s, force_end
             ));
         }

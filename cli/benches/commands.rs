@@ -1,0 +1,66 @@
+//! End-to-end command benchmarks (docs/PERFORMANCE.md): the release binary run as a user runs
+//! it. `cargo bench -p gaitlab --bench commands`.
+//!
+//! - `filter_csv_1e6_rows`: `gaitlab filter` on a 10⁶-row, 3-column CSV (the Analysis issue's
+//!   target: at most half the time of numpy loadtxt + scipy filtfilt + savetxt);
+//! - `process_one_session`: `gaitlab process` of one bundled 5-trial session (target < 1 s).
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::sync::OnceLock;
+
+fn main() {
+    divan::main();
+}
+
+fn bin() -> &'static str {
+    env!("CARGO_BIN_EXE_gaitlab")
+}
+
+/// The 10⁶-row input, written once per benchmark run (the same formula as
+/// docs/perf/filter_numpy.py uses, so both tools read the same numbers).
+fn big_csv() -> &'static Path {
+    static DIR: OnceLock<(tempfile::TempDir, PathBuf)> = OnceLock::new();
+    &DIR.get_or_init(|| {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("big.csv");
+        let mut s = String::with_capacity(60_000_000);
+        s.push_str("time,a,b\n");
+        for i in 0..1_000_000u32 {
+            let t = f64::from(i) / 1000.0;
+            let a = (t * 3.0).sin() * 100.0 + (t * 91.0).sin();
+            let b = (t * 0.7).cos() * 50.0 + (t * 211.0).cos() * 2.0;
+            s.push_str(&format!("{t},{a},{b}\n"));
+        }
+        std::fs::write(&path, s).unwrap();
+        (dir, path)
+    })
+    .1
+}
+
+#[divan::bench(sample_count = 5)]
+fn filter_csv_1e6_rows(b: divan::Bencher) {
+    let input = big_csv();
+    let out = input.with_file_name("out.csv");
+    b.bench(|| {
+        let st = Command::new(bin())
+            .args(["filter", input.to_str().unwrap(), "--rate", "1000", "--cutoff", "6", "--out", out.to_str().unwrap()])
+            .status()
+            .unwrap();
+        assert!(st.success());
+    });
+}
+
+#[divan::bench(sample_count = 10)]
+fn process_one_session(b: divan::Bencher) {
+    let session = Path::new(env!("CARGO_MANIFEST_DIR")).join("../sample_data/sessions/S01");
+    let out = tempfile::tempdir().unwrap();
+    b.bench(|| {
+        let st = Command::new(bin())
+            .args(["process", session.to_str().unwrap(), "--out", out.path().to_str().unwrap()])
+            .stdout(std::process::Stdio::null())
+            .status()
+            .unwrap();
+        assert!(st.success());
+    });
+}
