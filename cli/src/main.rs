@@ -37,9 +37,9 @@ enum Command {
     /// Ingest + analysis of sessions: tables and summary.json per session.
     Process(commands::process::ProcessArgs),
     /// Describe a lab file: format, rates, channels, markers, plates, events.
-    Inspect(commands::NotBuiltArgs),
+    Inspect(commands::inspect::InspectArgs),
     /// Convert a trial file to OpenSim's TRC (markers) and MOT (ground reactions).
-    Convert(commands::NotBuiltArgs),
+    Convert(commands::convert::ConvertArgs),
     /// Zero-lag Butterworth filtering of CSV columns.
     Filter(commands::filter::FilterArgs),
     /// Simulate the asymmetric biped walking model.
@@ -80,6 +80,8 @@ fn main() -> ExitCode {
         Command::Run(args) => commands::run::run(&args),
         Command::Process(args) => commands::process::run(&args),
         Command::Filter(args) => commands::filter::run(&args),
+        Command::Inspect(args) => commands::inspect::run(&args),
+        Command::Convert(args) => commands::convert::run(&args),
         Command::SampleData { out } => commands::sample_data::run(&out),
         _ => Err(commands::Failure::NotBuilt(command_name)),
     };

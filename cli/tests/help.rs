@@ -19,7 +19,7 @@ fn every_subcommand_has_help() {
 
 #[test]
 fn unbuilt_commands_say_so_and_exit_3() {
-    for c in ["inspect", "convert", "simulate", "gait", "scenario", "fit", "export"] {
+    for c in ["simulate", "gait", "scenario", "fit", "export"] {
         let out = Command::new(env!("CARGO_BIN_EXE_gaitlab")).args([c, "x"]).output().unwrap();
         assert_eq!(out.status.code(), Some(3), "{c}");
         let err = String::from_utf8_lossy(&out.stderr);

@@ -1,6 +1,8 @@
 //! The subcommands and the outcome types they share.
 
+pub mod convert;
 pub mod filter;
+pub mod inspect;
 pub mod process;
 pub mod run;
 pub mod sample_data;
