@@ -37,7 +37,11 @@ fn sub(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
     [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
 }
 fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
-    [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
+    [
+        a[1] * b[2] - a[2] * b[1],
+        a[2] * b[0] - a[0] * b[2],
+        a[0] * b[1] - a[1] * b[0],
+    ]
 }
 fn norm(a: [f64; 3]) -> f64 {
     (a[0] * a[0] + a[1] * a[1] + a[2] * a[2]).sqrt()
@@ -65,7 +69,11 @@ impl PlateFrame {
         }
         let ey = unit(ey_o);
         let ez = cross(ex, ey);
-        let rot = [[ex[0], ey[0], ez[0]], [ex[1], ey[1], ez[1]], [ex[2], ey[2], ez[2]]];
+        let rot = [
+            [ex[0], ey[0], ez[0]],
+            [ex[1], ey[1], ez[1]],
+            [ex[2], ey[2], ez[2]],
+        ];
         let mut centre = [0.0; 3];
         for corner in &c {
             for k in 0..3 {
@@ -129,9 +137,13 @@ pub fn lab_wrench(plate: &ForcePlate, threshold_n: f64) -> Option<Vec<LabWrench>
                 let m = [ch.mx_nm[i], ch.my_nm[i], ch.mz_nm[i]];
                 let f_lab = frame.to_lab(f);
                 let grf = [-f_lab[0], -f_lab[1], -f_lab[2]];
-                // Vertical load = downward force on the plate = upward GRF.
-                if !(grf[1] >= threshold_n) {
-                    return LabWrench { grf_n: grf, cop_m: [f64::NAN; 3], free_moment_nm: f64::NAN };
+                // Vertical load = downward force on the plate = upward GRF; NaN is unloaded.
+                if grf[1].is_nan() || grf[1] < threshold_n {
+                    return LabWrench {
+                        grf_n: grf,
+                        cop_m: [f64::NAN; 3],
+                        free_moment_nm: f64::NAN,
+                    };
                 }
                 let rz = frame.surface_z_m;
                 let rx = (rz * f[0] - m[1]) / f[2];
@@ -141,7 +153,11 @@ pub fn lab_wrench(plate: &ForcePlate, threshold_n: f64) -> Option<Vec<LabWrench>
                 let o = frame.sensor_origin_m;
                 // Torque on the plate is tz·ẑ; on the body it is minus that; project on lab up.
                 let free = -tz_plate * up_in_plate[2];
-                LabWrench { grf_n: grf, cop_m: [o[0] + r_lab[0], o[1] + r_lab[1], o[2] + r_lab[2]], free_moment_nm: free }
+                LabWrench {
+                    grf_n: grf,
+                    cop_m: [o[0] + r_lab[0], o[1] + r_lab[1], o[2] + r_lab[2]],
+                    free_moment_nm: free,
+                }
             })
             .collect(),
     )
@@ -196,7 +212,10 @@ mod tests {
         let (cx, cz, hx, hz) = (0.8, 0.25, 0.8, 0.25);
         ForcePlate {
             label: "belt".into(),
-            time: TimeBase { rate_hz: 2000.0, first_time_s: 0.0 },
+            time: TimeBase {
+                rate_hz: 2000.0,
+                first_time_s: 0.0,
+            },
             plate_type: PlateType::SixComponent,
             corners_m: [
                 [cx + hx, 0.0, cz + hz],

@@ -527,23 +527,23 @@ fn validate_subject(cx: &mut Ctx, t: &toml::Table) -> Option<Subject> {
         ],
     );
     let id = cx.string(t, p, "id", true);
-    if let Some(id) = &id {
-        if id.contains(['/', '\\']) || id.starts_with('.') {
-            cx.report(
-                "subject.id",
-                format!("\"{id}\" cannot name an output folder; use letters, digits, - and _"),
-            );
-        }
+    if let Some(id) = &id
+        && (id.contains(['/', '\\']) || id.starts_with('.'))
+    {
+        cx.report(
+            "subject.id",
+            format!("\"{id}\" cannot name an output folder; use letters, digits, - and _"),
+        );
     }
     let mass = cx.positive(t, p, "body_mass_kg", true, "kg");
     let height = cx.positive(t, p, "height_m", true, "m");
-    if let Some(h) = height {
-        if h > 3.0 {
-            cx.report(
-                "subject.height_m",
-                format!("{h} m is not a human height; is it in cm? expected metres"),
-            );
-        }
+    if let Some(h) = height
+        && h > 3.0
+    {
+        cx.report(
+            "subject.height_m",
+            format!("{h} m is not a human height; is it in cm? expected metres"),
+        );
     }
     let age = cx.positive(t, p, "age_years", false, "years");
     let sex = match cx.string(t, p, "sex", false).as_deref() {
@@ -718,10 +718,10 @@ fn validate_plates(cx: &mut Ctx, t: &toml::Table) -> Option<Vec<PlateConfig>> {
                 None
             }
         };
-        if let Some(n) = number {
-            if out.iter().any(|p: &PlateConfig| p.number == n) {
-                cx.report(join(&path, "number"), format!("plate {n} is listed twice"));
-            }
+        if let Some(n) = number
+            && out.iter().any(|p: &PlateConfig| p.number == n)
+        {
+            cx.report(join(&path, "number"), format!("plate {n} is listed twice"));
         }
         let side = cx.side(pt, &path, "side");
         let corners = match pt.get("corners_m") {
@@ -977,15 +977,17 @@ fn validate_files(
         );
         return None;
     }
-    if roles.contains(&FileRole::ForceCsv) {
-        if let Some(lab) = lab {
-            for (i, p) in lab.plates.iter().enumerate() {
-                if p.corners_m.is_none() {
+    if roles.contains(&FileRole::ForceCsv)
+        && let Some(lab) = lab
+    {
+        // A CSV carries neither corners nor the sensor origin; the origin decides where the
+        // moments are taken about, so it is required rather than assumed.
+        for (i, p) in lab.plates.iter().enumerate() {
+            for (key, missing) in [("corners_m", p.corners_m.is_none()), ("origin_m", p.origin_m.is_none())] {
+                if missing {
                     cx.report(
-                        format!("lab.plates[{i}].corners_m"),
-                        format!(
-                            "missing; {field} has a force CSV, which carries no plate geometry"
-                        ),
+                        format!("lab.plates[{i}].{key}"),
+                        format!("missing; {field} has a force CSV, which carries no plate geometry"),
                     );
                 }
             }

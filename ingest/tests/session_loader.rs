@@ -94,7 +94,7 @@ fn good_with_geometry() -> String {
     )
     .replace(
         "number = 2\nside = \"right\"",
-        "number = 2\nside = \"right\"\ncorners_m = [[1.8, 0.5, 0.0], [0.0, 0.5, 0.0], [0.0, 0.0, 0.0], [1.8, 0.0, 0.0]]",
+        "number = 2\nside = \"right\"\ncorners_m = [[1.8, 0.5, 0.0], [0.0, 0.5, 0.0], [0.0, 0.0, 0.0], [1.8, 0.0, 0.0]]\norigin_m = [0.0, 0.0, 0.04]",
     )
 }
 
