@@ -83,13 +83,23 @@ fn crossing_time(f: &[f64], time: &TimeBase, i: usize, level: f64) -> f64 {
         // Next to a dropout the crossing cannot be interpolated: take the loaded sample.
         return time.time_s(i);
     }
-    let frac = if b != a { ((level - a) / (b - a)).clamp(0.0, 1.0) } else { 0.5 };
+    let frac = if b != a {
+        ((level - a) / (b - a)).clamp(0.0, 1.0)
+    } else {
+        0.5
+    };
     time.time_s(i - 1) + frac * time.dt_s()
 }
 
 /// Loaded intervals of one vertical-force signal (N). NaN samples count as unloaded (a plate
 /// dropout is never taken for a step).
-pub fn detect_contacts(vertical_n: &[f64], time: &TimeBase, plate: usize, plate_side: Side, s: &EventSettings) -> Vec<Contact> {
+pub fn detect_contacts(
+    vertical_n: &[f64],
+    time: &TimeBase,
+    plate: usize,
+    plate_side: Side,
+    s: &EventSettings,
+) -> Vec<Contact> {
     let thr = s.threshold_n;
     let (high, low) = (thr + s.hysteresis_n, thr - s.hysteresis_n);
     let n = vertical_n.len();
@@ -97,7 +107,13 @@ pub fn detect_contacts(vertical_n: &[f64], time: &TimeBase, plate: usize, plate_
     if n == 0 {
         return Vec::new();
     }
-    let v = |i: usize| if vertical_n[i].is_nan() { f64::NEG_INFINITY } else { vertical_n[i] };
+    let v = |i: usize| {
+        if vertical_n[i].is_nan() {
+            f64::NEG_INFINITY
+        } else {
+            vertical_n[i]
+        }
+    };
     let mut loaded = v(0) >= thr;
     // The last sample at which the signal crossed the threshold in the pending direction.
     let mut last_cross: usize = 0;
@@ -110,7 +126,11 @@ pub fn detect_contacts(vertical_n: &[f64], time: &TimeBase, plate: usize, plate_
             }
             if b >= high {
                 loaded = true;
-                start = if last_cross > 0 && v(last_cross) >= thr { last_cross } else { i };
+                start = if last_cross > 0 && v(last_cross) >= thr {
+                    last_cross
+                } else {
+                    i
+                };
             }
         } else {
             if a >= thr && b < thr {
@@ -130,8 +150,16 @@ pub fn detect_contacts(vertical_n: &[f64], time: &TimeBase, plate: usize, plate_
     let to_contact = |(a, b): (usize, usize)| Contact {
         plate,
         plate_side,
-        start_s: if a == 0 { time.time_s(0) } else { crossing_time(vertical_n, time, a, thr) },
-        end_s: if b >= n { time.time_s(n - 1) } else { crossing_time(vertical_n, time, b, thr) },
+        start_s: if a == 0 {
+            time.time_s(0)
+        } else {
+            crossing_time(vertical_n, time, a, thr)
+        },
+        end_s: if b >= n {
+            time.time_s(n - 1)
+        } else {
+            crossing_time(vertical_n, time, b, thr)
+        },
         start_index: a,
         end_index: b.min(n),
         starts_cut: a == 0,
@@ -160,18 +188,30 @@ fn median(mut v: Vec<f64>) -> Option<f64> {
     }
     v.sort_by(f64::total_cmp);
     let m = v.len() / 2;
-    Some(if v.len() % 2 == 1 { v[m] } else { 0.5 * (v[m - 1] + v[m]) })
+    Some(if v.len() % 2 == 1 {
+        v[m]
+    } else {
+        0.5 * (v[m - 1] + v[m])
+    })
 }
 
 /// The median duration of the complete (uncut) contacts.
 pub fn median_stance_s(contacts: &[Contact]) -> Option<f64> {
-    median(contacts.iter().filter(|c| !c.starts_cut && !c.ends_cut).map(Contact::duration_s).collect())
+    median(
+        contacts
+            .iter()
+            .filter(|c| !c.starts_cut && !c.ends_cut)
+            .map(Contact::duration_s)
+            .collect(),
+    )
 }
 
 /// Flags contacts that carry both feet: longer than `crossover_stance_ratio` × the median
 /// stance over all plates. Returns how many were flagged.
 pub fn flag_crossovers(contacts: &mut [Contact], s: &EventSettings) -> usize {
-    let Some(med) = median_stance_s(contacts) else { return 0 };
+    let Some(med) = median_stance_s(contacts) else {
+        return 0;
+    };
     let mut n = 0;
     for c in contacts.iter_mut() {
         // A cut contact is only judged on what was recorded of it.
@@ -187,7 +227,10 @@ pub fn flag_crossovers(contacts: &mut [Contact], s: &EventSettings) -> usize {
 mod tests {
     use super::*;
 
-    const TB: TimeBase = TimeBase { rate_hz: 1000.0, first_time_s: 2.0 };
+    const TB: TimeBase = TimeBase {
+        rate_hz: 1000.0,
+        first_time_s: 2.0,
+    };
 
     /// Steps: a half-sine load of 800 N between the given times, sampled at 1 kHz.
     fn steps(intervals: &[(f64, f64)], duration_s: f64, noise_n: f64) -> Vec<f64> {
@@ -219,7 +262,11 @@ mod tests {
         assert_eq!(c.len(), 2);
         // Linear interpolation of a sine sampled at 1 kHz near its 20 N crossing: error far
         // below 1e-5 s (the curvature there is tiny).
-        assert!((c[0].start_s - t20(2.3, 2.9)).abs() < 1e-5, "{}", c[0].start_s);
+        assert!(
+            (c[0].start_s - t20(2.3, 2.9)).abs() < 1e-5,
+            "{}",
+            c[0].start_s
+        );
         assert!((c[0].end_s - (2.9 - (t20(2.3, 2.9) - 2.3))).abs() < 1e-5);
         assert!((c[1].start_s - t20(3.4, 4.0)).abs() < 1e-5);
         assert!(!c[0].starts_cut && !c[1].ends_cut && !c[0].crossover);
@@ -233,14 +280,22 @@ mod tests {
         assert_eq!(c.len(), 2, "{c:?}");
         // The crossing found is the last one before the signal clears 25 N: within the few
         // samples where the 800 N sine ± 4 N straddles 20 N (slope ≈ 4.2 N/ms → ≈ 2 ms).
-        assert!((c[0].start_s - t20(2.3, 2.9)).abs() < 2.5e-3, "{}", c[0].start_s);
+        assert!(
+            (c[0].start_s - t20(2.3, 2.9)).abs() < 2.5e-3,
+            "{}",
+            c[0].start_s
+        );
     }
 
     #[test]
     fn spikes_are_dropped_and_short_gaps_closed() {
         let f = steps(&[(2.3, 2.9), (2.95, 3.5), (3.8, 3.85)], 2.5, 0.0);
         let c = detect_contacts(&f, &TB, 0, Side::Left, &EventSettings::default());
-        assert_eq!(c.len(), 1, "gap of 0.05 s closed, 0.05 s spike dropped: {c:?}");
+        assert_eq!(
+            c.len(),
+            1,
+            "gap of 0.05 s closed, 0.05 s spike dropped: {c:?}"
+        );
         assert!((c[0].end_s - (3.5 - (t20(2.95, 3.5) - 2.95))).abs() < 1e-5);
     }
 
@@ -267,7 +322,11 @@ mod tests {
 
     #[test]
     fn a_merged_contact_is_flagged_as_crossover() {
-        let f = steps(&[(2.0, 2.6), (3.1, 3.7), (3.6, 4.2), (4.1, 4.7), (5.2, 5.8)], 4.0, 0.0);
+        let f = steps(
+            &[(2.0, 2.6), (3.1, 3.7), (3.6, 4.2), (4.1, 4.7), (5.2, 5.8)],
+            4.0,
+            0.0,
+        );
         let mut c = detect_contacts(&f, &TB, 0, Side::Left, &EventSettings::default());
         // Three overlapping stances (3.1–4.7 s) load the plate without a break.
         assert_eq!(c.len(), 3, "{c:?}");
@@ -291,16 +350,31 @@ pub fn kinematic_contacts(
     s: &EventSettings,
 ) -> Vec<Contact> {
     let n = heel_m.len().min(toe_m.len()).min(pelvis_m.len());
-    let rel = |m: &[[f64; 3]], k: usize| -> Vec<f64> { (0..n).map(|i| m[i][k] - pelvis_m[i][k]).collect() };
+    let rel = |m: &[[f64; 3]], k: usize| -> Vec<f64> {
+        (0..n).map(|i| m[i][k] - pelvis_m[i][k]).collect()
+    };
     let spread = |v: &[f64]| {
         let f: Vec<f64> = v.iter().copied().filter(|x| x.is_finite()).collect();
-        f.iter().copied().fold(f64::NEG_INFINITY, f64::max) - f.iter().copied().fold(f64::INFINITY, f64::min)
+        f.iter().copied().fold(f64::NEG_INFINITY, f64::max)
+            - f.iter().copied().fold(f64::INFINITY, f64::min)
     };
-    let axis = if spread(&rel(heel_m, 0)) >= spread(&rel(heel_m, 2)) { 0 } else { 2 };
+    let axis = if spread(&rel(heel_m, 0)) >= spread(&rel(heel_m, 2)) {
+        0
+    } else {
+        2
+    };
     let heel = rel(heel_m, axis);
-    let mut vel: Vec<f64> = heel.windows(2).map(|w| w[1] - w[0]).filter(|d| d.is_finite()).collect();
+    let mut vel: Vec<f64> = heel
+        .windows(2)
+        .map(|w| w[1] - w[0])
+        .filter(|d| d.is_finite())
+        .collect();
     vel.sort_by(f64::total_cmp);
-    let sign = if vel.get(vel.len() / 2).copied().unwrap_or(-1.0) <= 0.0 { 1.0 } else { -1.0 };
+    let sign = if vel.get(vel.len() / 2).copied().unwrap_or(-1.0) <= 0.0 {
+        1.0
+    } else {
+        -1.0
+    };
     let heel: Vec<f64> = heel.iter().map(|x| sign * x).collect();
     let toe: Vec<f64> = rel(toe_m, axis).iter().map(|x| sign * x).collect();
     // Extrema at least half a minimal stance apart: a window of ±min_stance/2.
@@ -310,7 +384,9 @@ pub fn kinematic_contacts(
             .filter(|&i| {
                 let x = v[i];
                 x.is_finite()
-                    && (i - half..=i + half).all(|j| j == i || (v[j].is_finite() && if max { v[j] < x } else { v[j] > x }))
+                    && (i - half..=i + half).all(|j| {
+                        j == i || (v[j].is_finite() && if max { v[j] < x } else { v[j] > x })
+                    })
             })
             .collect()
     };
@@ -345,23 +421,43 @@ mod kinematic_tests {
     fn zeni_events_on_a_treadmill_gait_walking_along_minus_z() {
         // Progression along −z (a lab whose axes were not mapped): heel relative to pelvis
         // oscillates ±0.3 m with period 1.1 s; stance 60 % (slow backward), swing 40 % (fast).
-        let tb = TimeBase { rate_hz: 100.0, first_time_s: 0.0 };
+        let tb = TimeBase {
+            rate_hz: 100.0,
+            first_time_s: 0.0,
+        };
         let period = 1.1;
         let n = 800;
         let pos = |t: f64| {
             let ph = (t / period).fract();
             // Forward-most (+0.3) at ph = 0 (heel strike), back-most (−0.3) at ph = 0.6 (toe-off).
-            if ph < 0.6 { 0.3 - 0.6 * ph / 0.6 } else { -0.3 + 0.6 * (ph - 0.6) / 0.4 }
+            if ph < 0.6 {
+                0.3 - 0.6 * ph / 0.6
+            } else {
+                -0.3 + 0.6 * (ph - 0.6) / 0.4
+            }
         };
         let heel: Vec<[f64; 3]> = (0..n).map(|i| [0.0, 0.05, -pos(tb.time_s(i))]).collect();
-        let toe: Vec<[f64; 3]> = (0..n).map(|i| [0.0, 0.05, -pos(tb.time_s(i)) - 0.2]).collect();
+        let toe: Vec<[f64; 3]> = (0..n)
+            .map(|i| [0.0, 0.05, -pos(tb.time_s(i)) - 0.2])
+            .collect();
         let pelvis = vec![[0.0, 1.0, 0.0]; n];
-        let c = kinematic_contacts(&heel, &toe, &pelvis, &tb, Side::Right, &EventSettings::default());
+        let c = kinematic_contacts(
+            &heel,
+            &toe,
+            &pelvis,
+            &tb,
+            Side::Right,
+            &EventSettings::default(),
+        );
         assert!(c.len() >= 6, "{c:?}");
         for k in &c {
             let ph = (k.start_s / period).fract();
             assert!(ph.min(1.0 - ph) < 0.011, "heel strike at phase {ph}");
-            assert!((k.duration_s() - 0.66).abs() < 0.011, "stance {}", k.duration_s());
+            assert!(
+                (k.duration_s() - 0.66).abs() < 0.011,
+                "stance {}",
+                k.duration_s()
+            );
         }
     }
 }

@@ -36,12 +36,18 @@ pub struct MissingMarker {
 }
 
 impl Landmarks {
-    pub fn from_markers(markers: &MarkerSet, mapping: &MarkerMapping) -> Result<Landmarks, MissingMarker> {
+    pub fn from_markers(
+        markers: &MarkerSet,
+        mapping: &MarkerMapping,
+    ) -> Result<Landmarks, MissingMarker> {
         let get = |landmark: &'static str, label: &str| {
             markers
                 .index_of(label)
                 .map(|i| markers.positions_m[i].clone())
-                .ok_or(MissingMarker { landmark, label: label.to_string() })
+                .ok_or(MissingMarker {
+                    landmark,
+                    label: label.to_string(),
+                })
         };
         Ok(Landmarks {
             time: markers.time,
@@ -115,12 +121,27 @@ mod tests {
         // Thigh 30° forward of vertical, shank 20° behind vertical (knee 50°), foot pitched 10°
         // toe-up: ankle = 10° − (−20°) = 30° dorsiflexion.
         let hip = [0.0, 0.9, 0.1];
-        let knee = [hip[0] + 0.45 * deg(30.0).sin(), hip[1] - 0.45 * deg(30.0).cos(), 0.1];
-        let ankle = [knee[0] + 0.42 * deg(-20.0).sin(), knee[1] - 0.42 * deg(-20.0).cos(), 0.1];
+        let knee = [
+            hip[0] + 0.45 * deg(30.0).sin(),
+            hip[1] - 0.45 * deg(30.0).cos(),
+            0.1,
+        ];
+        let ankle = [
+            knee[0] + 0.42 * deg(-20.0).sin(),
+            knee[1] - 0.42 * deg(-20.0).cos(),
+            0.1,
+        ];
         let heel = [ankle[0] - 0.05, ankle[1] - 0.06, 0.1];
-        let toe = [heel[0] + 0.2 * deg(10.0).cos(), heel[1] + 0.2 * deg(10.0).sin(), 0.1];
+        let toe = [
+            heel[0] + 0.2 * deg(10.0).cos(),
+            heel[1] + 0.2 * deg(10.0).sin(),
+            0.1,
+        ];
         let l = Landmarks {
-            time: TimeBase { rate_hz: 100.0, first_time_s: 0.0 },
+            time: TimeBase {
+                rate_hz: 100.0,
+                first_time_s: 0.0,
+            },
             pelvis: vec![hip],
             hip: vec![hip],
             knee: vec![knee],
@@ -138,11 +159,15 @@ mod tests {
     fn hip_extension_and_knee_hyperextension_are_negative() {
         let hip = [0.0, 1.0, 0.0];
         let knee = [-0.1, 0.55, 0.0];
-        let ankle = [-0.1 - 0.3 * deg(-5.0).sin() * -1.0, 0.1, 0.0];
+        // The ankle 0.026 m behind the knee: the shank leans back less than the thigh.
+        let ankle = [-0.1 + 0.3 * deg(-5.0).sin(), 0.1, 0.0];
         assert!(segment_angle(hip, knee) < 0.0);
         let thigh = segment_angle(hip, knee);
         let shank = segment_angle(knee, ankle);
-        assert!(wrap(thigh - shank) < 0.0, "shank ahead of thigh line = hyperextension");
+        assert!(
+            wrap(thigh - shank) < 0.0,
+            "shank ahead of thigh line = hyperextension"
+        );
         assert_eq!(wrap(3.0 * PI), PI);
     }
 }

@@ -6,3 +6,13 @@
 //!
 //! It must not know file formats or the walking model, and it must not link polars: tables are
 //! written at the edge (the `cli` crate).
+
+pub mod events;
+pub mod strides;
+
+pub mod filter;
+pub mod stats;
+pub mod kinematics;
+pub mod progression;
+pub mod pipeline;
+pub mod pushoff;

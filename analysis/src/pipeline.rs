@@ -15,7 +15,8 @@ use crate::events::{Contact, EventSettings, detect_contacts, flag_crossovers, ki
 use crate::filter::{FilterSettings, KINEMATIC_CUTOFF_HZ, KINETIC_CUTOFF_HZ, zero_lag_lowpass};
 use crate::kinematics::{JointAngles, Landmarks, joint_angles};
 use crate::progression::{
-    COORDINATION_POINTS, CoordinationCurve, CurveSimilarity, Trajectory, normalised_phase, resample_on_phase, similarity, theta, theta_at_toe_off,
+    COORDINATION_POINTS, CoordinationCurve, CurveSimilarity, Trajectory, normalised_phase,
+    resample_on_phase, similarity, theta, theta_at_toe_off,
 };
 use crate::pushoff::{effective_pushoff_impulse, propulsion};
 use crate::strides::{MeanCycle, Stride, StrideSet, mean_cycle, normalise, sample_at, segment};
@@ -168,7 +169,9 @@ fn subtract_offsets(ch: &mut PlateChannels, vertical_on_plate: &[f64]) -> Option
     // cluster (an unloaded plate reads its offset ± noise), else the plate never unloads and
     // the offset cannot be measured.
     let n = vertical_on_plate.len();
-    let mut idx: Vec<usize> = (0..n).filter(|&i| vertical_on_plate[i].is_finite()).collect();
+    let mut idx: Vec<usize> = (0..n)
+        .filter(|&i| vertical_on_plate[i].is_finite())
+        .collect();
     if idx.len() < 100 {
         return None;
     }
@@ -183,14 +186,38 @@ fn subtract_offsets(ch: &mut PlateChannels, vertical_on_plate: &[f64]) -> Option
         x.sort_by(f64::total_cmp);
         x[x.len() / 2]
     };
-    let off = [med(&ch.fx_n), med(&ch.fy_n), med(&ch.fz_n), med(&ch.mx_nm), med(&ch.my_nm), med(&ch.mz_nm)];
-    for (v, o) in [&mut ch.fx_n, &mut ch.fy_n, &mut ch.fz_n, &mut ch.mx_nm, &mut ch.my_nm, &mut ch.mz_nm].into_iter().zip(off) {
+    let off = [
+        med(&ch.fx_n),
+        med(&ch.fy_n),
+        med(&ch.fz_n),
+        med(&ch.mx_nm),
+        med(&ch.my_nm),
+        med(&ch.mz_nm),
+    ];
+    for (v, o) in [
+        &mut ch.fx_n,
+        &mut ch.fy_n,
+        &mut ch.fz_n,
+        &mut ch.mx_nm,
+        &mut ch.my_nm,
+        &mut ch.mz_nm,
+    ]
+    .into_iter()
+    .zip(off)
+    {
         v.iter_mut().for_each(|x| *x -= o);
     }
     Some(off)
 }
 
-fn filt(signal: &[f64], rate_hz: f64, cutoff_hz: f64, s: &AnalysisSettings, what: &str, warnings: &mut Vec<String>) -> Vec<f64> {
+fn filt(
+    signal: &[f64],
+    rate_hz: f64,
+    cutoff_hz: f64,
+    s: &AnalysisSettings,
+    what: &str,
+    warnings: &mut Vec<String>,
+) -> Vec<f64> {
     match zero_lag_lowpass(signal, rate_hz, cutoff_hz, s.filter) {
         Ok(f) => {
             if !f.short_runs.is_empty() {
@@ -208,17 +235,32 @@ fn filt(signal: &[f64], rate_hz: f64, cutoff_hz: f64, s: &AnalysisSettings, what
     }
 }
 
-fn sources(trial: &Trial, lab: &Lab, s: &AnalysisSettings, warnings: &mut Vec<String>) -> Result<Vec<Source>, String> {
+fn sources(
+    trial: &Trial,
+    lab: &Lab,
+    s: &AnalysisSettings,
+    warnings: &mut Vec<String>,
+) -> Result<Vec<Source>, String> {
     let mut out = Vec::new();
-    let side_of = |number: usize| lab.plates.iter().find(|p| p.number as usize == number).map(|p| p.side);
+    let side_of = |number: usize| {
+        lab.plates
+            .iter()
+            .find(|p| p.number as usize == number)
+            .map(|p| p.side)
+    };
     for (i, plate) in trial.plates.iter().enumerate() {
         let Some(side) = side_of(i + 1) else {
-            warnings.push(format!("plate {} ({}) is not in lab.plates; ignored", i + 1, plate.label));
+            warnings.push(format!(
+                "plate {} ({}) is not in lab.plates; ignored",
+                i + 1,
+                plate.label
+            ));
             continue;
         };
         let mut p = plate.clone();
         if s.zero_plates {
-            let raw = lab_wrench(&p, f64::INFINITY).ok_or(format!("plate {} has degenerate corners", i + 1))?;
+            let raw = lab_wrench(&p, f64::INFINITY)
+                .ok_or(format!("plate {} has degenerate corners", i + 1))?;
             let vertical: Vec<f64> = raw.iter().map(|w| w.grf_n[1]).collect();
             match subtract_offsets(&mut p.channels, &vertical) {
                 Some(off) => warnings.push(format!(
@@ -228,7 +270,10 @@ fn sources(trial: &Trial, lab: &Lab, s: &AnalysisSettings, warnings: &mut Vec<St
                     off[1],
                     off[2]
                 )),
-                None => warnings.push(format!("plate {}: no unloaded window found; offset not removed", i + 1)),
+                None => warnings.push(format!(
+                    "plate {}: no unloaded window found; offset not removed",
+                    i + 1
+                )),
             }
         }
         let rate = p.time.rate_hz;
@@ -244,7 +289,8 @@ fn sources(trial: &Trial, lab: &Lab, s: &AnalysisSettings, warnings: &mut Vec<St
         ] {
             *v = filt(v, rate, s.kinetic_cutoff_hz, s, &what(name), warnings);
         }
-        let w = lab_wrench(&p, s.events.threshold_n).ok_or(format!("plate {} has degenerate corners", i + 1))?;
+        let w = lab_wrench(&p, s.events.threshold_n)
+            .ok_or(format!("plate {} has degenerate corners", i + 1))?;
         out.push(Source {
             side,
             time: p.time,
@@ -255,21 +301,42 @@ fn sources(trial: &Trial, lab: &Lab, s: &AnalysisSettings, warnings: &mut Vec<St
     for (i, ws) in trial.wrenches.iter().enumerate() {
         let number = trial.plates.len() + i + 1;
         let Some(side) = side_of(number) else {
-            warnings.push(format!("force set {number} ({}) is not in lab.plates; ignored", ws.label));
+            warnings.push(format!(
+                "force set {number} ({}) is not in lab.plates; ignored",
+                ws.label
+            ));
             continue;
         };
         let rate = ws.time.rate_hz;
         let grf = [0, 1, 2].map(|k| {
             let v: Vec<f64> = ws.grf_n.iter().map(|g| g[k]).collect();
-            filt(&v, rate, s.kinetic_cutoff_hz, s, &format!("force set {number} GRF"), warnings)
+            filt(
+                &v,
+                rate,
+                s.kinetic_cutoff_hz,
+                s,
+                &format!("force set {number} GRF"),
+                warnings,
+            )
         });
         let cop = ws
             .cop_m
             .iter()
             .zip(&grf[1])
-            .map(|(c, &fy)| if fy >= s.events.threshold_n { *c } else { [f64::NAN; 3] })
+            .map(|(c, &fy)| {
+                if fy >= s.events.threshold_n {
+                    *c
+                } else {
+                    [f64::NAN; 3]
+                }
+            })
             .collect();
-        out.push(Source { side, time: ws.time, grf, cop });
+        out.push(Source {
+            side,
+            time: ws.time,
+            grf,
+            cop,
+        });
     }
     Ok(out)
 }
@@ -279,16 +346,30 @@ fn mean(v: impl IntoIterator<Item = f64>) -> Option<f64> {
     (!v.is_empty()).then(|| v.iter().sum::<f64>() / v.len() as f64)
 }
 
-fn filtered_landmarks(l: &Landmarks, s: &AnalysisSettings, side: Side, warnings: &mut Vec<String>) -> Landmarks {
+fn filtered_landmarks(
+    l: &Landmarks,
+    s: &AnalysisSettings,
+    side: Side,
+    warnings: &mut Vec<String>,
+) -> Landmarks {
     let rate = l.time.rate_hz;
     let f = |v: &Vec<[f64; 3]>, name: &str, warnings: &mut Vec<String>| -> Vec<[f64; 3]> {
         let cols: Vec<Vec<f64>> = (0..3)
             .map(|k| {
                 let c: Vec<f64> = v.iter().map(|p| p[k]).collect();
-                filt(&c, rate, s.kinematic_cutoff_hz, s, &format!("{side} {name} marker"), warnings)
+                filt(
+                    &c,
+                    rate,
+                    s.kinematic_cutoff_hz,
+                    s,
+                    &format!("{side} {name} marker"),
+                    warnings,
+                )
             })
             .collect();
-        (0..v.len()).map(|i| [cols[0][i], cols[1][i], cols[2][i]]).collect()
+        (0..v.len())
+            .map(|i| [cols[0][i], cols[1][i], cols[2][i]])
+            .collect()
     };
     Landmarks {
         time: l.time,
@@ -303,8 +384,12 @@ fn filtered_landmarks(l: &Landmarks, s: &AnalysisSettings, side: Side, warnings:
 
 fn max_over(signal: &[f64], time: &TimeBase, a: f64, b: f64) -> Option<f64> {
     let i0 = ((a - time.first_time_s) * time.rate_hz).ceil().max(0.0) as usize;
-    let i1 = (((b - time.first_time_s) * time.rate_hz).floor().max(0.0) as usize).min(signal.len().saturating_sub(1));
-    let m = (i0..=i1).filter_map(|i| signal.get(i).copied()).filter(|x| x.is_finite()).fold(f64::NEG_INFINITY, f64::max);
+    let i1 = (((b - time.first_time_s) * time.rate_hz).floor().max(0.0) as usize)
+        .min(signal.len().saturating_sub(1));
+    let m = (i0..=i1)
+        .filter_map(|i| signal.get(i).copied())
+        .filter(|x| x.is_finite())
+        .fold(f64::NEG_INFINITY, f64::max);
     m.is_finite().then_some(m)
 }
 
@@ -322,8 +407,18 @@ fn grf_peaks(src: &Source, c: &Contact, bw: f64) -> [Option<f64>; 5] {
     };
     // First peak in the first half, second in the second half; the valley between them.
     let (h1, h2) = (&fy[..n / 2], &fy[n / 2..]);
-    let p1 = h1.iter().enumerate().filter(|(_, x)| x.is_finite()).max_by(|a, b| a.1.total_cmp(b.1)).map(|(i, _)| i);
-    let p2 = h2.iter().enumerate().filter(|(_, x)| x.is_finite()).max_by(|a, b| a.1.total_cmp(b.1)).map(|(i, _)| i + n / 2);
+    let p1 = h1
+        .iter()
+        .enumerate()
+        .filter(|(_, x)| x.is_finite())
+        .max_by(|a, b| a.1.total_cmp(b.1))
+        .map(|(i, _)| i);
+    let p2 = h2
+        .iter()
+        .enumerate()
+        .filter(|(_, x)| x.is_finite())
+        .max_by(|a, b| a.1.total_cmp(b.1))
+        .map(|(i, _)| i + n / 2);
     let valley = match (p1, p2) {
         (Some(a), Some(b)) if b > a + 1 => fin(&fy[a..=b], f64::min, f64::INFINITY),
         _ => None,
@@ -341,13 +436,15 @@ fn grf_peaks(src: &Source, c: &Contact, bw: f64) -> [Option<f64>; 5] {
 fn belt_speed(trial: &Trial, cfg: &TrialConfig, warnings: &mut Vec<String>) -> Option<f64> {
     match &cfg.belt_speed {
         BeltSpeed::Constant { belt_speed_m_s } => Some(*belt_speed_m_s),
-        BeltSpeed::Channel { belt_speed_channel } => match trial.analog(belt_speed_channel) {
-            Some(ch) => mean(ch.values.iter().copied()),
-            None => {
-                warnings.push(format!("belt speed channel \"{belt_speed_channel}\" is not in the trial; speed unknown"));
-                None
+        BeltSpeed::Channel { belt_speed_channel } => {
+            match trial.analog(belt_speed_channel) {
+                Some(ch) => mean(ch.values.iter().copied()),
+                None => {
+                    warnings.push(format!("belt speed channel \"{belt_speed_channel}\" is not in the trial; speed unknown"));
+                    None
+                }
             }
-        },
+        }
     }
 }
 
@@ -355,15 +452,30 @@ fn belt_speed(trial: &Trial, cfg: &TrialConfig, warnings: &mut Vec<String>) -> O
 /// samples (the exact mean of the derivative), averaged over both sides' pelvis markers.
 fn pelvis_velocity(landmarks: &BTreeMap<Side, Landmarks>) -> Option<f64> {
     mean(landmarks.values().filter_map(|l| {
-        let fin: Vec<(usize, f64)> = l.pelvis.iter().enumerate().filter(|(_, p)| p[0].is_finite()).map(|(i, p)| (i, p[0])).collect();
+        let fin: Vec<(usize, f64)> = l
+            .pelvis
+            .iter()
+            .enumerate()
+            .filter(|(_, p)| p[0].is_finite())
+            .map(|(i, p)| (i, p[0]))
+            .collect();
         let (&(i0, x0), &(i1, x1)) = (fin.first()?, fin.last()?);
         (i1 > i0).then(|| (x1 - x0) / ((i1 - i0) as f64 / l.time.rate_hz))
     }))
 }
 
 /// Analyses one trial.
-pub fn analyse_trial(trial: &Trial, cfg: &TrialConfig, subject: &Subject, lab: &Lab, s: &AnalysisSettings) -> Result<TrialAnalysis, AnalysisError> {
-    let err = |message: String| AnalysisError::Trial { trial: cfg.name.clone(), message };
+pub fn analyse_trial(
+    trial: &Trial,
+    cfg: &TrialConfig,
+    subject: &Subject,
+    lab: &Lab,
+    s: &AnalysisSettings,
+) -> Result<TrialAnalysis, AnalysisError> {
+    let err = |message: String| AnalysisError::Trial {
+        trial: cfg.name.clone(),
+        message,
+    };
     let mut warnings = Vec::new();
     let bw = subject.body_mass_kg * G_M_S2;
     let srcs = sources(trial, lab, s, &mut warnings).map_err(err)?;
@@ -372,7 +484,9 @@ pub fn analyse_trial(trial: &Trial, cfg: &TrialConfig, subject: &Subject, lab: &
     let mut landmarks = BTreeMap::new();
     let mut angles: BTreeMap<Side, JointAngles> = BTreeMap::new();
     match &trial.markers {
-        None => warnings.push("the trial has no markers: no joint angles, step length, θ or speed drift".into()),
+        None => warnings.push(
+            "the trial has no markers: no joint angles, step length, θ or speed drift".into(),
+        ),
         Some(m) => {
             for side in Side::BOTH {
                 match Landmarks::from_markers(m, &lab.markers[&side]) {
@@ -390,7 +504,13 @@ pub fn analyse_trial(trial: &Trial, cfg: &TrialConfig, subject: &Subject, lab: &
     // from the markers (Zeni et al. 2008).
     let mut contacts: Vec<Contact> = Vec::new();
     for (i, src) in srcs.iter().enumerate() {
-        contacts.extend(detect_contacts(&src.grf[1], &src.time, i, src.side, &s.events));
+        contacts.extend(detect_contacts(
+            &src.grf[1],
+            &src.time,
+            i,
+            src.side,
+            &s.events,
+        ));
     }
     if srcs.is_empty() {
         if landmarks.is_empty() {
@@ -398,14 +518,19 @@ pub fn analyse_trial(trial: &Trial, cfg: &TrialConfig, subject: &Subject, lab: &
         }
         warnings.push("no force plates: gait events from the markers (Zeni et al. 2008); no GRF, push-off or θ".into());
         for (side, l) in &landmarks {
-            contacts.extend(kinematic_contacts(&l.heel, &l.toe, &l.pelvis, &l.time, *side, &s.events));
+            contacts.extend(kinematic_contacts(
+                &l.heel, &l.toe, &l.pelvis, &l.time, *side, &s.events,
+            ));
         }
     }
     let crossovers = flag_crossovers(&mut contacts, &s.events);
     if crossovers > 0 {
         warnings.push(format!("{crossovers} cross-over contact(s) (both feet on one belt) found; their strides are excluded"));
     }
-    let stride_sets: BTreeMap<Side, StrideSet> = Side::BOTH.iter().map(|&side| (side, segment(&contacts, side, &s.events))).collect();
+    let stride_sets: BTreeMap<Side, StrideSet> = Side::BOTH
+        .iter()
+        .map(|&side| (side, segment(&contacts, side, &s.events)))
+        .collect();
 
     if let (Some(m), Some(src)) = (&trial.markers, srcs.first()) {
         let marker_end = m.time.time_s(m.frames().saturating_sub(1));
@@ -438,11 +563,30 @@ pub fn analyse_trial(trial: &Trial, cfg: &TrialConfig, subject: &Subject, lab: &
             let src = srcs.get(c.plate);
             rows.push(stride_metrics(st, c, src, side, &landmarks, &angles, bw));
             if let Some(src) = src {
-                grf_v.push(normalise(&src.grf[1], &src.time, st.heel_strike_s, st.next_heel_strike_s).map(|x| x / bw));
-                grf_ap.push(normalise(&src.grf[0], &src.time, st.heel_strike_s, st.next_heel_strike_s).map(|x| x / bw));
+                grf_v.push(
+                    normalise(
+                        &src.grf[1],
+                        &src.time,
+                        st.heel_strike_s,
+                        st.next_heel_strike_s,
+                    )
+                    .map(|x| x / bw),
+                );
+                grf_ap.push(
+                    normalise(
+                        &src.grf[0],
+                        &src.time,
+                        st.heel_strike_s,
+                        st.next_heel_strike_s,
+                    )
+                    .map(|x| x / bw),
+                );
             }
             if let (Some(a), Some(l)) = (angles.get(&side), landmarks.get(&side)) {
-                let deg = |v: &[f64]| normalise(v, &l.time, st.heel_strike_s, st.next_heel_strike_s).map(f64::to_degrees);
+                let deg = |v: &[f64]| {
+                    normalise(v, &l.time, st.heel_strike_s, st.next_heel_strike_s)
+                        .map(f64::to_degrees)
+                };
                 hip_c.push(deg(&a.hip_flexion_rad));
                 knee_c.push(deg(&a.knee_flexion_rad));
                 ankle_c.push(deg(&a.ankle_dorsiflexion_rad));
@@ -464,10 +608,22 @@ pub fn analyse_trial(trial: &Trial, cfg: &TrialConfig, subject: &Subject, lab: &
         }
     }
     let metrics = trial_metrics(cfg, speed, belt, &rows, &stride_sets, bw);
-    let coordination = coordination_curve(subject.pushoff_side, &stride_sets, &contacts, &srcs, &landmarks, &angles);
-    Ok(TrialAnalysis { metrics, strides: rows, cycles, coordination, warnings })
+    let coordination = coordination_curve(
+        subject.pushoff_side,
+        &stride_sets,
+        &contacts,
+        &srcs,
+        &landmarks,
+        &angles,
+    );
+    Ok(TrialAnalysis {
+        metrics,
+        strides: rows,
+        cycles,
+        coordination,
+        warnings,
+    })
 }
-
 
 /// The coordination curve over the unassisted side's used strides: during each unassisted
 /// single support (the assisted swing, from the assisted toe-off to the assisted heel strike),
@@ -480,28 +636,50 @@ fn coordination_curve(
     landmarks: &BTreeMap<Side, Landmarks>,
     angles: &BTreeMap<Side, JointAngles>,
 ) -> Option<CoordinationCurve> {
-    let (lu, aa, la) = (landmarks.get(&unassisted)?, angles.get(&unassisted.other())?, landmarks.get(&unassisted.other())?);
+    let (lu, aa, la) = (
+        landmarks.get(&unassisted)?,
+        angles.get(&unassisted.other())?,
+        landmarks.get(&unassisted.other())?,
+    );
     let (hx, hy): (Vec<f64>, Vec<f64>) = lu.hip.iter().map(|p| (p[0], p[1])).unzip();
-    let hip = Trajectory { time: &lu.time, x_m: &hx, y_m: &hy };
+    let hip = Trajectory {
+        time: &lu.time,
+        x_m: &hx,
+        y_m: &hy,
+    };
     let mut curves = Vec::new();
     for st in &sets[&unassisted].used {
-        let Some(src) = srcs.get(contacts[st.contact].plate) else { continue };
+        let Some(src) = srcs.get(contacts[st.contact].plate) else {
+            continue;
+        };
         let cop_at = |t: f64| {
             let i = ((t - src.time.first_time_s) * src.time.rate_hz).round();
-            if i >= 0.0 && (i as usize) < src.cop.len() { src.cop[i as usize] } else { [f64::NAN; 3] }
+            if i >= 0.0 && (i as usize) < src.cop.len() {
+                src.cop[i as usize]
+            } else {
+                [f64::NAN; 3]
+            }
         };
         let (t0, t1) = (st.other_toe_off_s, st.other_heel_strike_s);
         let (th_s, th_f) = (theta(cop_at(t0), hip.at(t0)), theta(cop_at(t1), hip.at(t1)));
         if !(th_s.is_finite() && th_f.is_finite()) || th_s == th_f {
             continue;
         }
-        let f0 = ((t0 - la.time.first_time_s) * la.time.rate_hz).ceil().max(0.0) as usize;
-        let f1 = (((t1 - la.time.first_time_s) * la.time.rate_hz).floor().max(0.0) as usize).min(la.frames().saturating_sub(1));
+        let f0 = ((t0 - la.time.first_time_s) * la.time.rate_hz)
+            .ceil()
+            .max(0.0) as usize;
+        let f1 = (((t1 - la.time.first_time_s) * la.time.rate_hz)
+            .floor()
+            .max(0.0) as usize)
+            .min(la.frames().saturating_sub(1));
         let mut samples: Vec<(f64, f64, f64)> = (f0..=f1)
             .filter_map(|f| {
                 let t = la.time.time_s(f);
                 let s = normalised_phase(theta(cop_at(t), hip.at(t)), th_s, th_f);
-                let (h, k) = (aa.hip_flexion_rad.get(f)?.to_degrees(), aa.knee_flexion_rad.get(f)?.to_degrees());
+                let (h, k) = (
+                    aa.hip_flexion_rad.get(f)?.to_degrees(),
+                    aa.knee_flexion_rad.get(f)?.to_degrees(),
+                );
                 (s.is_finite() && h.is_finite() && k.is_finite()).then_some((s, h, k))
             })
             .collect();
@@ -513,10 +691,14 @@ fn coordination_curve(
         return None;
     }
     let avg = |f: fn(&(f64, f64)) -> f64| -> Vec<f64> {
-        (0..COORDINATION_POINTS).map(|j| mean(curves.iter().map(|c| f(&c[j]))).unwrap_or(f64::NAN)).collect()
+        (0..COORDINATION_POINTS)
+            .map(|j| mean(curves.iter().map(|c| f(&c[j]))).unwrap_or(f64::NAN))
+            .collect()
     };
     Some(CoordinationCurve {
-        s: (0..COORDINATION_POINTS).map(|j| j as f64 / (COORDINATION_POINTS - 1) as f64).collect(),
+        s: (0..COORDINATION_POINTS)
+            .map(|j| j as f64 / (COORDINATION_POINTS - 1) as f64)
+            .collect(),
         hip_flexion_deg: avg(|p| p.0),
         knee_flexion_deg: avg(|p| p.1),
         strides: curves.len(),
@@ -535,8 +717,16 @@ fn stride_metrics(
     let dur = st.duration_s();
     let step_length_m = match (landmarks.get(&side), landmarks.get(&side.other())) {
         (Some(a), Some(b)) => {
-            let xa = sample_at(&a.heel.iter().map(|p| p[0]).collect::<Vec<_>>(), &a.time, st.heel_strike_s);
-            let xb = sample_at(&b.heel.iter().map(|p| p[0]).collect::<Vec<_>>(), &b.time, st.heel_strike_s);
+            let xa = sample_at(
+                &a.heel.iter().map(|p| p[0]).collect::<Vec<_>>(),
+                &a.time,
+                st.heel_strike_s,
+            );
+            let xb = sample_at(
+                &b.heel.iter().map(|p| p[0]).collect::<Vec<_>>(),
+                &b.time,
+                st.heel_strike_s,
+            );
             let d = xa - xb;
             d.is_finite().then_some(d)
         }
@@ -544,17 +734,35 @@ fn stride_metrics(
     };
     let (hip, knee) = match (angles.get(&side), landmarks.get(&side)) {
         (Some(a), Some(l)) => (
-            max_over(&a.hip_flexion_rad, &l.time, st.heel_strike_s, st.next_heel_strike_s).map(f64::to_degrees),
-            max_over(&a.knee_flexion_rad, &l.time, st.heel_strike_s, st.next_heel_strike_s).map(f64::to_degrees),
+            max_over(
+                &a.hip_flexion_rad,
+                &l.time,
+                st.heel_strike_s,
+                st.next_heel_strike_s,
+            )
+            .map(f64::to_degrees),
+            max_over(
+                &a.knee_flexion_rad,
+                &l.time,
+                st.heel_strike_s,
+                st.next_heel_strike_s,
+            )
+            .map(f64::to_degrees),
         ),
         _ => (None, None),
     };
     let peaks = src.map_or([None; 5], |src| grf_peaks(src, c, bw));
-    let prop = src.and_then(|src| propulsion(&src.grf[0], &src.time, c.start_index, c.end_index, c.end_s)).map(|p| p.impulse_n_s);
+    let prop = src
+        .and_then(|src| propulsion(&src.grf[0], &src.time, c.start_index, c.end_index, c.end_s))
+        .map(|p| p.impulse_n_s);
     let theta_f = src.and_then(|src| {
         let l = landmarks.get(&side)?;
         let (hx, hy): (Vec<f64>, Vec<f64>) = l.hip.iter().map(|p| (p[0], p[1])).unzip();
-        let hip = Trajectory { time: &l.time, x_m: &hx, y_m: &hy };
+        let hip = Trajectory {
+            time: &l.time,
+            x_m: &hx,
+            y_m: &hy,
+        };
         theta_at_toe_off(&src.cop, &src.time, c.start_index, c.end_index, &hip)
     });
     StrideMetrics {
@@ -623,25 +831,37 @@ fn trial_metrics(
         let avg = |f: fn(&StrideMetrics) -> Option<f64>| mean(r.iter().filter_map(|x| f(x)));
         let stride_time = avg(|x| Some(x.stride_time_s));
         m.strides_used.set(side, Some(sets[&side].used.len()));
-        m.strides_rejected.set(side, Some(sets[&side].rejected_count()));
+        m.strides_rejected
+            .set(side, Some(sets[&side].rejected_count()));
         m.stride_time_s.set(side, stride_time);
-        m.cadence_steps_min.set(side, stride_time.map(|t| 120.0 / t));
-        m.stride_length_m.set(side, match (stride_time, speed) {
-            (Some(t), Some(v)) => Some(v * t),
-            _ => None,
-        });
+        m.cadence_steps_min
+            .set(side, stride_time.map(|t| 120.0 / t));
+        m.stride_length_m.set(
+            side,
+            match (stride_time, speed) {
+                (Some(t), Some(v)) => Some(v * t),
+                _ => None,
+            },
+        );
         m.step_length_m.set(side, avg(|x| x.step_length_m));
         m.stance_pct.set(side, avg(|x| Some(x.stance_pct)));
         m.swing_pct.set(side, avg(|x| Some(100.0 - x.stance_pct)));
-        m.double_support_pct.set(side, avg(|x| Some(x.double_support_pct)));
-        m.peak_hip_flexion_deg.set(side, avg(|x| x.peak_hip_flexion_deg));
-        m.peak_knee_flexion_deg.set(side, avg(|x| x.peak_knee_flexion_deg));
+        m.double_support_pct
+            .set(side, avg(|x| Some(x.double_support_pct)));
+        m.peak_hip_flexion_deg
+            .set(side, avg(|x| x.peak_hip_flexion_deg));
+        m.peak_knee_flexion_deg
+            .set(side, avg(|x| x.peak_knee_flexion_deg));
         m.vertical_peak1_bw.set(side, avg(|x| x.vertical_peak1_bw));
         m.vertical_peak2_bw.set(side, avg(|x| x.vertical_peak2_bw));
-        m.vertical_valley_bw.set(side, avg(|x| x.vertical_valley_bw));
-        m.ap_braking_peak_bw.set(side, avg(|x| x.ap_braking_peak_bw));
-        m.ap_propulsive_peak_bw.set(side, avg(|x| x.ap_propulsive_peak_bw));
-        m.propulsive_impulse_n_s.set(side, avg(|x| x.propulsive_impulse_n_s));
+        m.vertical_valley_bw
+            .set(side, avg(|x| x.vertical_valley_bw));
+        m.ap_braking_peak_bw
+            .set(side, avg(|x| x.ap_braking_peak_bw));
+        m.ap_propulsive_peak_bw
+            .set(side, avg(|x| x.ap_propulsive_peak_bw));
+        m.propulsive_impulse_n_s
+            .set(side, avg(|x| x.propulsive_impulse_n_s));
         m.theta_f_deg.set(side, avg(|x| x.theta_f_deg));
         let iepo = avg(|x| x.i_epo_n_s);
         m.i_epo_n_s.set(side, iepo);
@@ -713,7 +933,12 @@ pub struct SessionSummary {
 
 /// Builds the session summary from its analysed trials (a trial that failed is listed in
 /// `failures` and left out of the correlation).
-pub fn summarise_session(id: &str, subject: &Subject, trials: &[(String, Result<TrialAnalysis, String>)], s: &AnalysisSettings) -> SessionSummary {
+pub fn summarise_session(
+    id: &str,
+    subject: &Subject,
+    trials: &[(String, Result<TrialAnalysis, String>)],
+    s: &AnalysisSettings,
+) -> SessionSummary {
     let side = subject.pushoff_side;
     let mut warnings = Vec::new();
     let mut metrics = Vec::new();
@@ -735,26 +960,48 @@ pub fn summarise_session(id: &str, subject: &Subject, trials: &[(String, Result<
     }
     let result = match crate::stats::pearson(&x, &y) {
         Ok(c) => CorrelationResult::Defined(c),
-        Err(u) => CorrelationResult::Undefined { n: x.len(), undefined: u.reason },
+        Err(u) => CorrelationResult::Undefined {
+            n: x.len(),
+            undefined: u.reason,
+        },
     };
-    let ok: Vec<(&String, &TrialAnalysis)> = trials.iter().filter_map(|(n, r)| r.as_ref().ok().map(|a| (n, a))).collect();
-    let reference = ok.iter().find(|(n, _)| n.eq_ignore_ascii_case("baseline")).or(ok.first()).copied();
+    let ok: Vec<(&String, &TrialAnalysis)> = trials
+        .iter()
+        .filter_map(|(n, r)| r.as_ref().ok().map(|a| (n, a)))
+        .collect();
+    let reference = ok
+        .iter()
+        .find(|(n, _)| n.eq_ignore_ascii_case("baseline"))
+        .or(ok.first())
+        .copied();
     let mut coordination_similarity = Vec::new();
-    if let Some((ref_name, ref_a)) = reference {
-        if let Some(rc) = &ref_a.coordination {
-            for (n, a) in &ok {
-                if let Some(c) = &a.coordination {
-                    coordination_similarity.push(TrialSimilarity { trial: n.to_string(), reference: ref_name.clone(), similarity: similarity(c, rc) });
-                }
+    if let Some((ref_name, ref_a)) = reference
+        && let Some(rc) = &ref_a.coordination
+    {
+        for (n, a) in &ok {
+            if let Some(c) = &a.coordination {
+                coordination_similarity.push(TrialSimilarity {
+                    trial: n.to_string(),
+                    reference: ref_name.clone(),
+                    similarity: similarity(c, rc),
+                });
             }
         }
     }
     SessionSummary {
         id: id.to_string(),
         coordination_similarity,
-        subject: SubjectSummary { mass_kg: subject.body_mass_kg, height_m: subject.height_m, pushoff_side: side },
+        subject: SubjectSummary {
+            mass_kg: subject.body_mass_kg,
+            height_m: subject.height_m,
+            pushoff_side: side,
+        },
         trials: metrics,
-        correlation: CorrelationSummary { x: "i_epo_bw_s", y: "speed_m_s", result },
+        correlation: CorrelationSummary {
+            x: "i_epo_bw_s",
+            y: "speed_m_s",
+            result,
+        },
         settings: *s,
         warnings,
     }

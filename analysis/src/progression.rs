@@ -22,7 +22,11 @@ pub struct Trajectory<'a> {
 
 impl Trajectory<'_> {
     pub fn at(&self, t: f64) -> [f64; 3] {
-        [sample_at(self.x_m, self.time, t), sample_at(self.y_m, self.time, t), 0.0]
+        [
+            sample_at(self.x_m, self.time, t),
+            sample_at(self.y_m, self.time, t),
+            0.0,
+        ]
     }
 }
 
@@ -51,13 +55,15 @@ pub fn theta_at_toe_off(
     end_index: usize,
     hip: &Trajectory,
 ) -> Option<f64> {
-    theta_over_stance(cop_m, plate_time, start_index, end_index, hip).last().map(|&(_, th)| th)
+    theta_over_stance(cop_m, plate_time, start_index, end_index, hip)
+        .last()
+        .map(|&(_, th)| th)
 }
 
 /// θ at time `t` (CoP interpolated between plate samples).
 pub fn theta_at(cop_m: &[[f64; 3]], plate_time: &TimeBase, t: f64, hip: &Trajectory) -> f64 {
     let i = ((t - plate_time.first_time_s) * plate_time.rate_hz).round();
-    if !(i >= 0.0) || i as usize >= cop_m.len() {
+    if i.is_nan() || i < 0.0 || i as usize >= cop_m.len() {
         return f64::NAN;
     }
     theta(cop_m[i as usize], hip.at(t))
@@ -85,14 +91,24 @@ mod tests {
 
     #[test]
     fn terminal_theta_is_the_last_defined_sample() {
-        let tb = TimeBase { rate_hz: 1000.0, first_time_s: 0.0 };
+        let tb = TimeBase {
+            rate_hz: 1000.0,
+            first_time_s: 0.0,
+        };
         let mut cop: Vec<[f64; 3]> = (0..100).map(|i| [0.001 * i as f64, 0.0, 0.0]).collect();
         for c in &mut cop[90..] {
             *c = [f64::NAN; 3];
         }
         let (hx, hy) = (vec![0.5; 10], vec![0.9; 10]);
-        let htb = TimeBase { rate_hz: 100.0, first_time_s: 0.0 };
-        let hip = Trajectory { time: &htb, x_m: &hx, y_m: &hy };
+        let htb = TimeBase {
+            rate_hz: 100.0,
+            first_time_s: 0.0,
+        };
+        let hip = Trajectory {
+            time: &htb,
+            x_m: &hx,
+            y_m: &hy,
+        };
         let th = theta_at_toe_off(&cop, &tb, 10, 100, &hip).unwrap();
         assert!((th - (-(0.5 - 0.089f64)).atan2(0.9)).abs() < 1e-12, "{th}");
         assert_eq!(normalised_phase(0.1, 0.2, -0.2), 0.25);
@@ -150,16 +166,32 @@ pub struct CurveSimilarity {
 
 pub fn similarity(a: &CoordinationCurve, b: &CoordinationCurve) -> CurveSimilarity {
     let one = |x: &[f64], y: &[f64]| {
-        let (xs, ys): (Vec<f64>, Vec<f64>) = x.iter().zip(y).filter(|(p, q)| p.is_finite() && q.is_finite()).map(|(p, q)| (*p, *q)).unzip();
+        let (xs, ys): (Vec<f64>, Vec<f64>) = x
+            .iter()
+            .zip(y)
+            .filter(|(p, q)| p.is_finite() && q.is_finite())
+            .map(|(p, q)| (*p, *q))
+            .unzip();
         if xs.is_empty() {
             return (None, None);
         }
-        let rms = (xs.iter().zip(&ys).map(|(p, q)| (p - q).powi(2)).sum::<f64>() / xs.len() as f64).sqrt();
+        let rms = (xs
+            .iter()
+            .zip(&ys)
+            .map(|(p, q)| (p - q).powi(2))
+            .sum::<f64>()
+            / xs.len() as f64)
+            .sqrt();
         (Some(rms), crate::stats::pearson(&xs, &ys).ok().map(|c| c.r))
     };
     let (hip_rms_deg, hip_r) = one(&a.hip_flexion_deg, &b.hip_flexion_deg);
     let (knee_rms_deg, knee_r) = one(&a.knee_flexion_deg, &b.knee_flexion_deg);
-    CurveSimilarity { hip_rms_deg, knee_rms_deg, hip_r, knee_r }
+    CurveSimilarity {
+        hip_rms_deg,
+        knee_rms_deg,
+        hip_r,
+        knee_r,
+    }
 }
 
 #[cfg(test)]
@@ -169,19 +201,33 @@ mod coordination_tests {
     #[test]
     fn phase_resampling_interpolates_and_leaves_uncovered_points_nan() {
         // hip = 10 + 20 s, knee = 5 s², samples from s = 0.1 to 0.9 in reverse time order.
-        let mut v: Vec<(f64, f64, f64)> = (1..=9).rev().map(|k| {
-            let s = k as f64 / 10.0;
-            (s, 10.0 + 20.0 * s, 5.0 * s * s)
-        }).collect();
+        let mut v: Vec<(f64, f64, f64)> = (1..=9)
+            .rev()
+            .map(|k| {
+                let s = k as f64 / 10.0;
+                (s, 10.0 + 20.0 * s, 5.0 * s * s)
+            })
+            .collect();
         let r = resample_on_phase(&mut v);
         assert!(r[0].0.is_nan() && r[50].0.is_nan());
         // s = 0.5 is a sample; s = 0.26 lies between 0.2 and 0.3 (linear in hip: exact).
         assert!((r[25].0 - 20.0).abs() < 1e-12 && (r[25].1 - 1.25).abs() < 1e-12);
         assert!((r[13].0 - (10.0 + 20.0 * 0.26)).abs() < 1e-12);
-        let c = CoordinationCurve { s: vec![], hip_flexion_deg: r.iter().map(|p| p.0).collect(), knee_flexion_deg: r.iter().map(|p| p.1).collect(), strides: 1 };
-        let d = CoordinationCurve { hip_flexion_deg: c.hip_flexion_deg.iter().map(|h| h + 3.0).collect(), ..c.clone() };
+        let c = CoordinationCurve {
+            s: vec![],
+            hip_flexion_deg: r.iter().map(|p| p.0).collect(),
+            knee_flexion_deg: r.iter().map(|p| p.1).collect(),
+            strides: 1,
+        };
+        let d = CoordinationCurve {
+            hip_flexion_deg: c.hip_flexion_deg.iter().map(|h| h + 3.0).collect(),
+            ..c.clone()
+        };
         let sim = similarity(&c, &d);
-        assert!((sim.hip_rms_deg.unwrap() - 3.0).abs() < 1e-12 && (sim.hip_r.unwrap() - 1.0).abs() < 1e-12);
+        assert!(
+            (sim.hip_rms_deg.unwrap() - 3.0).abs() < 1e-12
+                && (sim.hip_r.unwrap() - 1.0).abs() < 1e-12
+        );
         assert_eq!(sim.knee_rms_deg, Some(0.0));
     }
 }

@@ -23,13 +23,21 @@ pub struct Propulsion {
 
 /// The propulsive phase of the stance `[start_index, end_index)` whose toe-off is at
 /// `toe_off_s`; `None` if the AP force never turns propulsive.
-pub fn propulsion(ap_grf_n: &[f64], time: &TimeBase, start_index: usize, end_index: usize, toe_off_s: f64) -> Option<Propulsion> {
+pub fn propulsion(
+    ap_grf_n: &[f64],
+    time: &TimeBase,
+    start_index: usize,
+    end_index: usize,
+    toe_off_s: f64,
+) -> Option<Propulsion> {
     let end = end_index.min(ap_grf_n.len());
     if end < start_index + 2 {
         return None;
     }
     // Last upward zero crossing inside the stance.
-    let k = (start_index + 1..end).rev().find(|&k| ap_grf_n[k - 1] <= 0.0 && ap_grf_n[k] > 0.0)?;
+    let k = (start_index + 1..end)
+        .rev()
+        .find(|&k| ap_grf_n[k - 1] <= 0.0 && ap_grf_n[k] > 0.0)?;
     let (a, b) = (ap_grf_n[k - 1], ap_grf_n[k]);
     let t0 = time.time_s(k - 1) + (-a / (b - a)) * time.dt_s();
     // From the crossing (value 0) to sample k, then whole intervals, then to the toe-off time.
@@ -44,7 +52,11 @@ pub fn propulsion(ap_grf_n: &[f64], time: &TimeBase, start_index: usize, end_ind
         let f_end = ap_grf_n[i] + (ap_grf_n[i + 1] - ap_grf_n[i]) * h / time.dt_s();
         impulse += 0.5 * (ap_grf_n[i] + f_end) * h;
     }
-    impulse.is_finite().then_some(Propulsion { start_s: t0, end_s: toe_off_s, impulse_n_s: impulse })
+    impulse.is_finite().then_some(Propulsion {
+        start_s: t0,
+        end_s: toe_off_s,
+        impulse_n_s: impulse,
+    })
 }
 
 /// I_EPO = impulse · sin(−θ_f), N·s.
@@ -75,27 +87,49 @@ mod tests {
     fn impulse_of_a_sine_propulsion_matches_the_integral() {
         // AP force −100 sin(2πt/T) over a 0.6 s stance: braking for the first half, propulsion
         // for the second; ∫ over the propulsive half = 100·T/π.
-        let tb = TimeBase { rate_hz: 2000.0, first_time_s: 0.0 };
+        let tb = TimeBase {
+            rate_hz: 2000.0,
+            first_time_s: 0.0,
+        };
         let t_stance = 0.6;
         let n = (t_stance * 2000.0) as usize + 1;
-        let f: Vec<f64> = (0..n + 50).map(|i| if i < n { -100.0 * (2.0 * PI * tb.time_s(i) / t_stance).sin() } else { 0.0 }).collect();
+        let f: Vec<f64> = (0..n + 50)
+            .map(|i| {
+                if i < n {
+                    -100.0 * (2.0 * PI * tb.time_s(i) / t_stance).sin()
+                } else {
+                    0.0
+                }
+            })
+            .collect();
         let p = propulsion(&f, &tb, 0, n, t_stance).unwrap();
         assert!((p.start_s - 0.3).abs() < 1e-9, "{}", p.start_s);
         // Trapezoid error = −h²/12 · [f′] over the interval = (5e-4 s)²/12 · 200·(2π/0.6)
         // ≈ 4.4e-5 N·s (the rule underestimates a concave arch).
         let exact = 100.0 * t_stance / PI;
         let trapezoid_error = (5e-4f64).powi(2) / 12.0 * 200.0 * 2.0 * PI / t_stance;
-        assert!((p.impulse_n_s - (exact - trapezoid_error)).abs() < 1e-7, "{}", p.impulse_n_s);
+        assert!(
+            (p.impulse_n_s - (exact - trapezoid_error)).abs() < 1e-7,
+            "{}",
+            p.impulse_n_s
+        );
     }
 
     #[test]
     fn toe_off_between_samples_is_interpolated() {
-        let tb = TimeBase { rate_hz: 10.0, first_time_s: 1.0 };
+        let tb = TimeBase {
+            rate_hz: 10.0,
+            first_time_s: 1.0,
+        };
         let f = [-1.0, 1.0, 2.0, 2.0, 0.0];
         // Crossing at 1.05 s; ∫ from 1.05 to 1.25: 0.5·1·0.05 + 0.5·(1+2)·0.1 + 0.5·(2+2)·0.05.
         let p = propulsion(&f, &tb, 0, 5, 1.25).unwrap();
         assert!((p.start_s - 1.05).abs() < 1e-12);
-        assert!((p.impulse_n_s - (0.025 + 0.15 + 0.1)).abs() < 1e-12, "{}", p.impulse_n_s);
+        assert!(
+            (p.impulse_n_s - (0.025 + 0.15 + 0.1)).abs() < 1e-12,
+            "{}",
+            p.impulse_n_s
+        );
         assert!(propulsion(&[-1.0, -2.0, -1.0], &tb, 0, 3, 1.2).is_none());
     }
 
@@ -103,7 +137,10 @@ mod tests {
     fn iepo_and_target() {
         assert!((effective_pushoff_impulse(20.0, -(30f64).to_radians()) - 10.0).abs() < 1e-12);
         let v: Vec<f64> = (1..=30).map(f64::from).collect();
-        assert_eq!(visual_target_n(&v, 20), Some((11..=30).sum::<i32>() as f64 / 20.0));
+        assert_eq!(
+            visual_target_n(&v, 20),
+            Some((11..=30).sum::<i32>() as f64 / 20.0)
+        );
         assert_eq!(visual_target_n(&v[..5], 20), None);
     }
 }

@@ -91,7 +91,11 @@ fn median(v: &[f64]) -> Option<f64> {
     }
     v.sort_by(f64::total_cmp);
     let m = v.len() / 2;
-    Some(if v.len() % 2 == 1 { v[m] } else { 0.5 * (v[m - 1] + v[m]) })
+    Some(if v.len() % 2 == 1 {
+        v[m]
+    } else {
+        0.5 * (v[m - 1] + v[m])
+    })
 }
 
 /// Length of the overlap of [a0, a1] and [b0, b1].
@@ -101,15 +105,23 @@ fn overlap(a0: f64, a1: f64, b0: f64, b1: f64) -> f64 {
 
 /// Segments the strides of `side` from all contacts of the trial (both plates, any order).
 pub fn segment(contacts: &[Contact], side: Side, s: &EventSettings) -> StrideSet {
-    let mut own: Vec<usize> = (0..contacts.len()).filter(|&i| contacts[i].plate_side == side && !contacts[i].starts_cut).collect();
+    let mut own: Vec<usize> = (0..contacts.len())
+        .filter(|&i| contacts[i].plate_side == side && !contacts[i].starts_cut)
+        .collect();
     own.sort_by(|&a, &b| contacts[a].start_s.total_cmp(&contacts[b].start_s));
-    let mut other: Vec<usize> =
-        (0..contacts.len()).filter(|&i| contacts[i].plate_side == side.other()).collect();
+    let mut other: Vec<usize> = (0..contacts.len())
+        .filter(|&i| contacts[i].plate_side == side.other())
+        .collect();
     other.sort_by(|&a, &b| contacts[a].start_s.total_cmp(&contacts[b].start_s));
 
-    let durations: Vec<f64> = own.windows(2).map(|w| contacts[w[1]].start_s - contacts[w[0]].start_s).collect();
+    let durations: Vec<f64> = own
+        .windows(2)
+        .map(|w| contacts[w[1]].start_s - contacts[w[0]].start_s)
+        .collect();
     let mut out = StrideSet::default();
-    let Some(med) = median(&durations) else { return out };
+    let Some(med) = median(&durations) else {
+        return out;
+    };
     let deviations: Vec<f64> = durations.iter().map(|d| (d - med).abs()).collect();
     let mad = median(&deviations).unwrap_or(0.0);
     let outlier_limit = (4.0 * 1.4826 * mad).max(0.1 * med);
@@ -129,10 +141,18 @@ pub fn segment(contacts: &[Contact], side: Side, s: &EventSettings) -> StrideSet
             out.rejected.push(reject(RejectReason::Crossover));
             continue;
         }
-        let strikes: Vec<usize> =
-            other.iter().copied().filter(|&o| contacts[o].start_s > hs && contacts[o].start_s < hs_next && !contacts[o].starts_cut).collect();
+        let strikes: Vec<usize> = other
+            .iter()
+            .copied()
+            .filter(|&o| {
+                contacts[o].start_s > hs && contacts[o].start_s < hs_next && !contacts[o].starts_cut
+            })
+            .collect();
         // The other foot's stance that was loaded at this heel strike ends initial double support.
-        let prior = other.iter().copied().find(|&o| contacts[o].start_s < hs && contacts[o].end_s > hs);
+        let prior = other
+            .iter()
+            .copied()
+            .find(|&o| contacts[o].start_s < hs && contacts[o].end_s > hs);
         let (Some(prior), [strike]) = (prior, strikes.as_slice()) else {
             out.rejected.push(reject(RejectReason::Alternation));
             continue;
@@ -148,8 +168,8 @@ pub fn segment(contacts: &[Contact], side: Side, s: &EventSettings) -> StrideSet
         }
         let o1 = &contacts[prior];
         let o2 = &contacts[*strike];
-        let double_support_s =
-            overlap(hs, hs_next, o1.start_s, o1.end_s.min(c.end_s)) + overlap(c.start_s, c.end_s.min(hs_next), o2.start_s, o2.end_s);
+        let double_support_s = overlap(hs, hs_next, o1.start_s, o1.end_s.min(c.end_s))
+            + overlap(c.start_s, c.end_s.min(hs_next), o2.start_s, o2.end_s);
         out.used.push(Stride {
             side,
             heel_strike_s: hs,
@@ -169,12 +189,17 @@ pub fn segment(contacts: &[Contact], side: Side, s: &EventSettings) -> StrideSet
 /// next to a gap.
 pub fn sample_at(signal: &[f64], time: &TimeBase, t: f64) -> f64 {
     let x = (t - time.first_time_s) * time.rate_hz;
-    if !(x >= 0.0) || signal.is_empty() {
+    // NaN x (a NaN time) fails the comparison and returns NaN too.
+    if x.is_nan() || x < 0.0 || signal.is_empty() {
         return f64::NAN;
     }
     let i = x.floor() as usize;
     if i + 1 >= signal.len() {
-        return if i + 1 == signal.len() && (x - i as f64) < 1e-9 { signal[i] } else { f64::NAN };
+        return if i + 1 == signal.len() && (x - i as f64) < 1e-9 {
+            signal[i]
+        } else {
+            f64::NAN
+        };
     }
     let f = x - i as f64;
     signal[i] + f * (signal[i + 1] - signal[i])
@@ -184,7 +209,11 @@ pub fn sample_at(signal: &[f64], time: &TimeBase, t: f64) -> f64 {
 pub fn normalise(signal: &[f64], time: &TimeBase, start_s: f64, end_s: f64) -> [f64; CYCLE_POINTS] {
     let mut out = [0.0; CYCLE_POINTS];
     for (j, o) in out.iter_mut().enumerate() {
-        *o = sample_at(signal, time, start_s + (end_s - start_s) * j as f64 / (CYCLE_POINTS - 1) as f64);
+        *o = sample_at(
+            signal,
+            time,
+            start_s + (end_s - start_s) * j as f64 / (CYCLE_POINTS - 1) as f64,
+        );
     }
     out
 }
@@ -199,9 +228,17 @@ pub struct MeanCycle {
 }
 
 pub fn mean_cycle(cycles: &[[f64; CYCLE_POINTS]]) -> MeanCycle {
-    let mut m = MeanCycle { mean: vec![f64::NAN; CYCLE_POINTS], sd: vec![f64::NAN; CYCLE_POINTS], n: vec![0; CYCLE_POINTS] };
+    let mut m = MeanCycle {
+        mean: vec![f64::NAN; CYCLE_POINTS],
+        sd: vec![f64::NAN; CYCLE_POINTS],
+        n: vec![0; CYCLE_POINTS],
+    };
     for j in 0..CYCLE_POINTS {
-        let vals: Vec<f64> = cycles.iter().map(|c| c[j]).filter(|x| x.is_finite()).collect();
+        let vals: Vec<f64> = cycles
+            .iter()
+            .map(|c| c[j])
+            .filter(|x| x.is_finite())
+            .collect();
         m.n[j] = vals.len();
         if vals.is_empty() {
             continue;
@@ -209,7 +246,9 @@ pub fn mean_cycle(cycles: &[[f64; CYCLE_POINTS]]) -> MeanCycle {
         let mean = vals.iter().sum::<f64>() / vals.len() as f64;
         m.mean[j] = mean;
         if vals.len() >= 2 {
-            m.sd[j] = (vals.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (vals.len() - 1) as f64).sqrt();
+            m.sd[j] = (vals.iter().map(|v| (v - mean).powi(2)).sum::<f64>()
+                / (vals.len() - 1) as f64)
+                .sqrt();
         }
     }
     m
@@ -256,14 +295,21 @@ mod tests {
         assert!((st.duration_s() - 1.0).abs() < 1e-12 && (st.stance_s() - 0.6).abs() < 1e-12);
         // Initial DS 0.1 s (right toe-off at +0.1) and terminal DS 0.1 s (right strike at +0.5,
         // left toe-off at +0.6): 20 % of the stride.
-        assert!((st.double_support_s - 0.2).abs() < 1e-12, "{}", st.double_support_s);
+        assert!(
+            (st.double_support_s - 0.2).abs() < 1e-12,
+            "{}",
+            st.double_support_s
+        );
     }
 
     #[test]
     fn one_crossover_rejects_two_strides_per_side() {
         // The left foot's stance at t = 4 lands on the right belt: the right plate carries
         // right (3.5–4.1), left (4.0–4.6) and right (4.5–5.1) as one contact.
-        let mut c: Vec<Contact> = walking(9).into_iter().filter(|x| !(x.plate_side == Side::Left && x.start_s == 4.0)).collect();
+        let mut c: Vec<Contact> = walking(9)
+            .into_iter()
+            .filter(|x| !(x.plate_side == Side::Left && x.start_s == 4.0))
+            .collect();
         c.retain(|x| !(x.plate_side == Side::Right && (x.start_s == 3.5 || x.start_s == 4.5)));
         let mut merged = contact(Side::Right, 3.5, 5.1);
         merged.crossover = true;
@@ -271,29 +317,59 @@ mod tests {
         let l = segment(&c, Side::Left, &EventSettings::default());
         let r = segment(&c, Side::Right, &EventSettings::default());
         // Left: strikes 0..8 without 4: the 3→5 interval is two strides, rejected.
-        let lx: Vec<_> = l.rejected.iter().filter(|x| x.reason == RejectReason::Crossover).collect();
+        let lx: Vec<_> = l
+            .rejected
+            .iter()
+            .filter(|x| x.reason == RejectReason::Crossover)
+            .collect();
         assert_eq!(lx.len(), 1);
         assert_eq!((lx[0].start_s, lx[0].end_s, lx[0].strides), (3.0, 5.0, 2));
         // Right: the merged contact's stride 3.5→5.5 is two strides; 2.5→3.5 stays used.
-        let rx: Vec<_> = r.rejected.iter().filter(|x| x.reason == RejectReason::Crossover).collect();
+        let rx: Vec<_> = r
+            .rejected
+            .iter()
+            .filter(|x| x.reason == RejectReason::Crossover)
+            .collect();
         assert_eq!(rx.len(), 1);
         assert_eq!((rx[0].start_s, rx[0].end_s, rx[0].strides), (3.5, 5.5, 2));
         assert!(r.used.iter().any(|s| s.heel_strike_s == 2.5));
         // Left stride 5→6 follows the cross-over: the merged contact's end is the right foot's
         // real toe-off, so its initial double support is known and the stride is used.
-        let after = l.used.iter().find(|s| s.heel_strike_s == 5.0).expect("5→6 used");
+        let after = l
+            .used
+            .iter()
+            .find(|s| s.heel_strike_s == 5.0)
+            .expect("5→6 used");
         assert!((after.other_toe_off_s - 5.1).abs() < 1e-12);
-        assert_eq!(l.rejected_count(), 3, "the first stride (no prior right stance) + two");
+        assert_eq!(
+            l.rejected_count(),
+            3,
+            "the first stride (no prior right stance) + two"
+        );
     }
 
     #[test]
     fn normalisation_hits_the_events_and_interpolates() {
-        let tb = TimeBase { rate_hz: 100.0, first_time_s: 1.0 };
+        let tb = TimeBase {
+            rate_hz: 100.0,
+            first_time_s: 1.0,
+        };
         let ramp: Vec<f64> = (0..300).map(|i| tb.time_s(i) * 2.0).collect();
         let n = normalise(&ramp, &tb, 1.234, 2.234);
-        assert!((n[0] - 2.468).abs() < 1e-12 && (n[100] - 4.468).abs() < 1e-12 && (n[50] - 3.468).abs() < 1e-12);
-        assert!(normalise(&ramp, &tb, 0.5, 1.5)[0].is_nan(), "before the recording is NaN");
+        assert!(
+            (n[0] - 2.468).abs() < 1e-12
+                && (n[100] - 4.468).abs() < 1e-12
+                && (n[50] - 3.468).abs() < 1e-12
+        );
+        assert!(
+            normalise(&ramp, &tb, 0.5, 1.5)[0].is_nan(),
+            "before the recording is NaN"
+        );
         let m = mean_cycle(&[n, n.map(|x| x + 2.0)]);
-        assert!((m.mean[0] - 3.468).abs() < 1e-12 && (m.sd[0] - 2f64.sqrt()).abs() < 1e-12 && m.n[0] == 2);
+        assert!(
+            (m.mean[0] - 3.468).abs() < 1e-12
+                && (m.sd[0] - 2f64.sqrt()).abs() < 1e-12
+                && m.n[0] == 2
+        );
     }
 }

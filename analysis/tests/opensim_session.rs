@@ -9,14 +9,22 @@ use gaitlab_ingest::trial::{Side, Trial};
 use std::path::Path;
 
 fn session() -> (Session, Trial) {
-    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../sample_data/sessions/opensim_subject01");
+    let dir =
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../sample_data/sessions/opensim_subject01");
     let s = load_session(&dir).unwrap();
     let trial = read_trial(&s, &s.config.trials[0]).unwrap();
     (s, trial)
 }
 
 fn analyse(s: &Session, trial: &Trial) -> TrialAnalysis {
-    analyse_trial(trial, &s.config.trials[0], &s.config.subject, &s.config.lab, &AnalysisSettings::default()).unwrap()
+    analyse_trial(
+        trial,
+        &s.config.trials[0],
+        &s.config.subject,
+        &s.config.lab,
+        &AnalysisSettings::default(),
+    )
+    .unwrap()
 }
 
 fn within(name: &str, v: Option<f64>, lo: f64, hi: f64) {
@@ -32,16 +40,31 @@ fn opensim_subject01_gives_plausible_metrics() {
     // 15 s of reactions with 13 contacts per foot: 11–12 complete strides per side, none
     // rejected (no cross-over in this trial).
     for side in Side::BOTH {
-        within("strides_used", m.strides_used.get(side).map(|n| n as f64), 10.0, 12.0);
+        within(
+            "strides_used",
+            m.strides_used.get(side).map(|n| n as f64),
+            10.0,
+            12.0,
+        );
         assert_eq!(m.strides_rejected.get(side), Some(0));
         within("cadence", m.cadence_steps_min.get(side), 90.0, 130.0);
         within("stance", m.stance_pct.get(side), 55.0, 68.0);
         within("vertical peak 1", m.vertical_peak1_bw.get(side), 0.95, 1.35);
         within("vertical peak 2", m.vertical_peak2_bw.get(side), 0.95, 1.35);
         within("vertical valley", m.vertical_valley_bw.get(side), 0.7, 0.9);
-        within("propulsive peak", m.ap_propulsive_peak_bw.get(side), 0.10, 0.30);
+        within(
+            "propulsive peak",
+            m.ap_propulsive_peak_bw.get(side),
+            0.10,
+            0.30,
+        );
         within("braking peak", m.ap_braking_peak_bw.get(side), -0.30, -0.10);
-        within("propulsive impulse (N·s)", m.propulsive_impulse_n_s.get(side), 10.0, 40.0);
+        within(
+            "propulsive impulse (N·s)",
+            m.propulsive_impulse_n_s.get(side),
+            10.0,
+            40.0,
+        );
         // θ at toe-off: the hip (here the ASIS stand-in) ahead of the toe.
         within("theta_f", m.theta_f_deg.get(side), -30.0, -5.0);
         // Step length ≈ speed × step time on a treadmill.
@@ -51,7 +74,11 @@ fn opensim_subject01_gives_plausible_metrics() {
     within("speed", m.speed_m_s, 1.10, 1.125);
     // The only warning: the markers cover the first 2.5 s of the 15 s of reactions.
     assert_eq!(a.warnings.len(), 1, "{:?}", a.warnings);
-    assert!(a.warnings[0].contains("markers cover 0.00–2.50 s"), "{:?}", a.warnings);
+    assert!(
+        a.warnings[0].contains("markers cover 0.00–2.50 s"),
+        "{:?}",
+        a.warnings
+    );
 }
 
 #[test]
@@ -63,18 +90,45 @@ fn marker_events_agree_with_the_force_events() {
     let es = EventSettings::default();
     let mut compared = 0;
     for (i, ws) in trial.wrenches.iter().enumerate() {
-        let side = s.config.lab.plates.iter().find(|p| p.number as usize == i + 1).unwrap().side;
+        let side = s
+            .config
+            .lab
+            .plates
+            .iter()
+            .find(|p| p.number as usize == i + 1)
+            .unwrap()
+            .side;
         let fy: Vec<f64> = ws.grf_n.iter().map(|g| g[1]).collect();
         let force = detect_contacts(&fy, &ws.time, i, side, &es);
         let l = Landmarks::from_markers(markers, &s.config.lab.markers[&side]).unwrap();
         let kin = kinematic_contacts(&l.heel, &l.toe, &l.pelvis, &l.time, side, &es);
-        assert!(!kin.is_empty(), "{side}: no kinematic contact in the 2.5 s of markers");
+        assert!(
+            !kin.is_empty(),
+            "{side}: no kinematic contact in the 2.5 s of markers"
+        );
         for k in &kin {
-            let f = force.iter().min_by(|a, b| (a.start_s - k.start_s).abs().total_cmp(&(b.start_s - k.start_s).abs())).unwrap();
+            let f = force
+                .iter()
+                .min_by(|a, b| {
+                    (a.start_s - k.start_s)
+                        .abs()
+                        .total_cmp(&(b.start_s - k.start_s).abs())
+                })
+                .unwrap();
             // Zeni et al. report heel strikes within ~1–2 frames of the force events at 60–120 Hz;
             // allow 3 frames at 60 Hz (50 ms) for strike and toe-off.
-            assert!((f.start_s - k.start_s).abs() < 0.05, "{side}: strike {} vs force {}", k.start_s, f.start_s);
-            assert!((f.end_s - k.end_s).abs() < 0.05, "{side}: toe-off {} vs force {}", k.end_s, f.end_s);
+            assert!(
+                (f.start_s - k.start_s).abs() < 0.05,
+                "{side}: strike {} vs force {}",
+                k.start_s,
+                f.start_s
+            );
+            assert!(
+                (f.end_s - k.end_s).abs() < 0.05,
+                "{side}: toe-off {} vs force {}",
+                k.end_s,
+                f.end_s
+            );
             compared += 1;
         }
     }
@@ -87,6 +141,13 @@ fn without_plates_the_pipeline_falls_back_to_marker_events() {
     let mut no_plates = trial.clone();
     no_plates.wrenches.clear();
     let kin = analyse(&s, &no_plates);
-    assert!(kin.warnings.iter().any(|w| w.contains("Zeni")), "{:?}", kin.warnings);
-    assert!(kin.metrics.propulsive_impulse_n_s.left.is_none() && kin.metrics.vertical_peak1_bw.right.is_none());
+    assert!(
+        kin.warnings.iter().any(|w| w.contains("Zeni")),
+        "{:?}",
+        kin.warnings
+    );
+    assert!(
+        kin.metrics.propulsive_impulse_n_s.left.is_none()
+            && kin.metrics.vertical_peak1_bw.right.is_none()
+    );
 }

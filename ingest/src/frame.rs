@@ -34,7 +34,11 @@ impl FromStr for SignedAxis {
             "X" => 0,
             "Y" => 1,
             "Z" => 2,
-            _ => return Err(format!("expected a signed file axis like \"+X\", \"-Y\" or \"Z\", found \"{s}\"")),
+            _ => {
+                return Err(format!(
+                    "expected a signed file axis like \"+X\", \"-Y\" or \"Z\", found \"{s}\""
+                ));
+            }
         };
         Ok(SignedAxis { index, sign })
     }
@@ -72,9 +76,18 @@ pub struct AxisMap {
 impl AxisMap {
     /// The file frame already is gaitlab's (OpenSim: X forward, Y up, Z right).
     pub const IDENTITY: AxisMap = AxisMap {
-        x: SignedAxis { index: 0, sign: 1.0 },
-        y: SignedAxis { index: 1, sign: 1.0 },
-        z: SignedAxis { index: 2, sign: 1.0 },
+        x: SignedAxis {
+            index: 0,
+            sign: 1.0,
+        },
+        y: SignedAxis {
+            index: 1,
+            sign: 1.0,
+        },
+        z: SignedAxis {
+            index: 2,
+            sign: 1.0,
+        },
     };
 
     /// Checks the map is a proper rotation: each file axis used once and right-handed
@@ -107,13 +120,18 @@ impl AxisMap {
 
     fn rotation_det(&self) -> f64 {
         let m = self.matrix();
-        m[0][0] * (m[1][1] * m[2][2] - m[1][2] * m[2][1]) - m[0][1] * (m[1][0] * m[2][2] - m[1][2] * m[2][0])
+        m[0][0] * (m[1][1] * m[2][2] - m[1][2] * m[2][1])
+            - m[0][1] * (m[1][0] * m[2][2] - m[1][2] * m[2][0])
             + m[0][2] * (m[1][0] * m[2][1] - m[1][1] * m[2][0])
     }
 
     /// A file-frame vector in the lab frame.
     pub fn to_lab(&self, v: [f64; 3]) -> [f64; 3] {
-        [self.x.sign * v[self.x.index], self.y.sign * v[self.y.index], self.z.sign * v[self.z.index]]
+        [
+            self.x.sign * v[self.x.index],
+            self.y.sign * v[self.y.index],
+            self.z.sign * v[self.z.index],
+        ]
     }
 
     /// A lab-frame vector in the file frame (the inverse rotation, used by writers).
@@ -131,7 +149,11 @@ mod tests {
     use super::*;
 
     fn map(x: &str, y: &str, z: &str) -> AxisMap {
-        AxisMap { x: x.parse().unwrap(), y: y.parse().unwrap(), z: z.parse().unwrap() }
+        AxisMap {
+            x: x.parse().unwrap(),
+            y: y.parse().unwrap(),
+            z: z.parse().unwrap(),
+        }
     }
 
     #[test]
@@ -146,8 +168,18 @@ mod tests {
 
     #[test]
     fn mirror_and_repeats_are_rejected() {
-        assert!(map("+X", "+Z", "+Y").validate().unwrap_err().contains("mirror"));
-        assert!(map("+X", "+X", "+Y").validate().unwrap_err().contains("once"));
+        assert!(
+            map("+X", "+Z", "+Y")
+                .validate()
+                .unwrap_err()
+                .contains("mirror")
+        );
+        assert!(
+            map("+X", "+X", "+Y")
+                .validate()
+                .unwrap_err()
+                .contains("once")
+        );
         assert!("W".parse::<SignedAxis>().is_err());
     }
 }

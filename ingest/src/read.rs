@@ -47,12 +47,18 @@ pub fn read_trial(session: &Session, trial: &TrialConfig) -> Result<Trial, ReadE
                             ),
                         });
                     }
-                    geometry.push(PlateGeometry::from_config(p).ok_or_else(|| ReadError::Session {
-                        trial: trial.name.clone(),
-                        message: format!("lab.plates: plate {} has no corners_m, which a force CSV needs", p.number),
+                    geometry.push(PlateGeometry::from_config(p).ok_or_else(|| {
+                        ReadError::Session {
+                            trial: trial.name.clone(),
+                            message: format!(
+                                "lab.plates: plate {} has no corners_m, which a force CSV needs",
+                                p.number
+                            ),
+                        }
                     })?);
                 }
-                out.plates = crate::text::forcecsv::read(&path, &geometry, lab.force_csv.as_ref(), axes)?;
+                out.plates =
+                    crate::text::forcecsv::read(&path, &geometry, lab.force_csv.as_ref(), axes)?;
             }
             None => {
                 return Err(ReadError::Session {

@@ -983,11 +983,16 @@ fn validate_files(
         // A CSV carries neither corners nor the sensor origin; the origin decides where the
         // moments are taken about, so it is required rather than assumed.
         for (i, p) in lab.plates.iter().enumerate() {
-            for (key, missing) in [("corners_m", p.corners_m.is_none()), ("origin_m", p.origin_m.is_none())] {
+            for (key, missing) in [
+                ("corners_m", p.corners_m.is_none()),
+                ("origin_m", p.origin_m.is_none()),
+            ] {
                 if missing {
                     cx.report(
                         format!("lab.plates[{i}].{key}"),
-                        format!("missing; {field} has a force CSV, which carries no plate geometry"),
+                        format!(
+                            "missing; {field} has a force CSV, which carries no plate geometry"
+                        ),
                     );
                 }
             }
