@@ -1,0 +1,308 @@
+//! FORCE_PLATFORM parameters and channels into gaitlab [`ForcePlate`]s.
+//!
+//! Per plate the file gives TYPE, CORNERS (4 × 3, file frame, POINT:UNITS), ORIGIN (plate
+//! axes) and CHANNEL (1-based analog channels), and for TYPE 4 a CAL_MATRIX. What gaitlab keeps:
+//! corners in the lab frame (m), the six components Fx Fy Fz Mx My Mz about the sensor origin in
+//! plate axes (N, N·m), and `origin_m`, the sensor origin relative to the surface centre.
+//!
+//! ORIGIN sign. The C3D manual defines ORIGIN as the surface centre relative to the sensor
+//! origin; with the plate's z pointing down that has z < 0, but Vicon and others write z > 0.
+//! ezc3d (pyomeca/ezc3d, `src/modules/ForcePlatforms.cpp`, `ForcePlatform::extractOrigin`)
+//! negates the whole vector for TYPE 2 and 4 when `ORIGIN.z > 0`, then takes moments about the
+//! centre as `M + F × ORIGIN`; we apply the same normalisation, and since gaitlab's `origin_m`
+//! points the other way (sensor relative to centre) we store `origin_m = −ORIGIN`, in metres.
+//! For TYPE 3 (Kistler) ORIGIN holds the sensor offsets a, b and the surface height az0 < 0
+//! (Kistler's manual; ezc3d's `extractData`): only az0's sign is normalised, a and b are kept,
+//! and the sensor origin is the centre of the sensor plane, so `origin_m = (0, 0, −az0)`.
+//!
+//! Types: 2 (six components) as they are; 3 (Kistler eight channels fx12 fx34 fy14 fy23 fz1..fz4)
+//! combined into six components with ezc3d's formulas (its CAL_MATRIX is ignored, as ezc3d
+//! does, and its CoP polynomial correction is not applied); 4 (six raw channels) multiplied by
+//! the 6 × 6 CAL_MATRIX stored column-major (element (i, j) at `j·dims[0] + i`, as ezc3d reads
+//! it). TYPE 1 (CoP channels) and others are errors: they are not six-component data.
+//!
+//! Force sign. In the files we have from three vendors the loaded plate (z down) reads Fz < 0:
+//! walking2.c3d (Vicon) has raw Fz = −948 N at t = 2.8 s, which ezc3d and OpenSim rotate into
+//! +948 N *upward* in the lab (OpenSim's std_walking2_grfs.sto, f1_3). So C3D plate channels are
+//! the plate's reaction on the subject, in plate axes, and ezc3d/OpenSim's "force" is the ground
+//! reaction on the body. gaitlab's [`PlateChannels`] hold the force and moment the subject
+//! applies **to the plate** (trial.rs), so all six components are negated on reading
+//! ([`REACTION_SIGN`]) and on writing; [`crate::forceplate::lab_wrench`] then gives exactly
+//! ezc3d's force and CoP, and its free moment (on the body, about lab up) equals OpenSim's
+//! free-moment column for a Z-up file (tests/c3d_realdata.rs checks all three).
+//!
+//! Units. TYPE 2 channels say theirs in ANALOG:UNITS: force "N" (or blank), moments "Nmm",
+//! "N.mm", "N·mm" (×0.001), "Nm", "N.m" (×1) or blank (N × POINT:UNITS, the convention ezc3d's
+//! CoP maths assumes). TYPE 3 and 4 outputs are in N and N × POINT:UNITS by construction.
+
+use super::bytes::Bytes;
+use super::reader::Layout;
+use super::C3dError;
+use crate::frame::AxisMap;
+use crate::trial::{ForcePlate, PlateChannels, PlateType, TimeBase};
+
+/// File channel = REACTION_SIGN × gaitlab channel (and back): C3D plate channels are the
+/// reaction of the plate on the subject, gaitlab's [`PlateChannels`] the action on the plate.
+pub const REACTION_SIGN: f64 = -1.0;
+
+/// N·m per unit of a moment channel, given the length unit of the file (m).
+fn moment_unit_nm(unit: &str, length_unit_m: f64) -> Option<f64> {
+    let u: String = unit
+        .trim()
+        .chars()
+        .filter(|c| !matches!(c, ' ' | '.' | '*' | '·' | '-'))
+        .collect();
+    match u.to_ascii_lowercase().as_str() {
+        "" => Some(length_unit_m),
+        "nmm" => Some(1e-3),
+        "nm" => Some(1.0),
+        _ => None,
+    }
+}
+
+fn force_unit_n(unit: &str) -> Option<f64> {
+    match unit.trim().to_ascii_lowercase().as_str() {
+        "" | "n" => Some(1.0),
+        "kn" => Some(1e3),
+        _ => None,
+    }
+}
+
+/// The plates of a file and the analog channels (0-based) they use.
+pub fn extract(
+    l: &Layout,
+    b: &Bytes,
+    analog: &[Vec<f64>],
+    time: TimeBase,
+    axes: &AxisMap,
+) -> Result<(Vec<ForcePlate>, Vec<usize>), C3dError> {
+    let p = &l.params;
+    let at = |name: &str| p.get("FORCE_PLATFORM", name).map_or(0, |x| x.offset);
+    let n = p
+        .counts("FORCE_PLATFORM", "USED")
+        .and_then(|v| v.first().copied())
+        .unwrap_or(0)
+        .max(0) as usize;
+    if n == 0 {
+        return Ok((Vec::new(), Vec::new()));
+    }
+    if n > 65535 {
+        // Only a float-typed USED can say this; no plate arrays could hold it.
+        return Err(b.err(
+            at("USED"),
+            "FORCE_PLATFORM:USED of at most 65535",
+            format!("{n}"),
+        ));
+    }
+    let need = |name: &str, per: usize| -> Result<Vec<f64>, C3dError> {
+        let v = p.floats("FORCE_PLATFORM", name).unwrap_or_default();
+        if v.len() < per * n {
+            return Err(b.err(
+                at(name),
+                format!("{} values of FORCE_PLATFORM:{name} for {n} plates", per * n),
+                format!("{}", v.len()),
+            ));
+        }
+        Ok(v)
+    };
+    let types = need("TYPE", 1)?;
+    let corners = need("CORNERS", 12)?;
+    let origins = need("ORIGIN", 3)?;
+    let channel_param = p.get("FORCE_PLATFORM", "CHANNEL").ok_or_else(|| {
+        b.err(
+            at("USED"),
+            "a FORCE_PLATFORM:CHANNEL parameter",
+            "no such parameter",
+        )
+    })?;
+    let stride = channel_param.dims.first().copied().unwrap_or(1).max(1);
+    let channel_ids = channel_param.ints(p.processor);
+    let labels = p.strings("FORCE_PLATFORM", "LABELS").unwrap_or_default();
+    let cal = p.get("FORCE_PLATFORM", "CAL_MATRIX");
+
+    let mut plates = Vec::with_capacity(n);
+    let mut used = Vec::new();
+    for i in 0..n {
+        let type_code = types[i].round() as i64;
+        let (plate_type, n_ch) = match type_code {
+            2 => (PlateType::SixComponent, 6),
+            3 => (PlateType::Kistler8, 8),
+            4 => (PlateType::Calibrated6, 6),
+            _ => {
+                return Err(b.err(
+                    at("TYPE"),
+                    format!("FORCE_PLATFORM:TYPE 2, 3 or 4 for plate {}", i + 1),
+                    format!("type {type_code}"),
+                ))
+            }
+        };
+        if stride < n_ch || channel_ids.len() < stride * (i + 1) {
+            return Err(b.err(
+                at("CHANNEL"),
+                format!("{n_ch} FORCE_PLATFORM:CHANNEL entries for plate {}", i + 1),
+                format!("dimensions {:?}", channel_param.dims),
+            ));
+        }
+        let mut ch = Vec::with_capacity(n_ch);
+        for k in 0..n_ch {
+            let id = channel_ids[stride * i + k];
+            if id < 1 || id as usize > analog.len() {
+                return Err(b.err(
+                    at("CHANNEL"),
+                    format!(
+                        "analog channel numbers 1 to {} for plate {}",
+                        analog.len(),
+                        i + 1
+                    ),
+                    format!("{id}"),
+                ));
+            }
+            ch.push(id as usize - 1);
+        }
+        used.extend_from_slice(&ch);
+
+        let u = l.unit_m;
+        let mut c = [[0.0; 3]; 4];
+        for (k, corner) in c.iter_mut().enumerate() {
+            let o = 12 * i + 3 * k;
+            *corner = axes.to_lab([corners[o] * u, corners[o + 1] * u, corners[o + 2] * u]);
+        }
+        let mut org = [origins[3 * i], origins[3 * i + 1], origins[3 * i + 2]];
+        let origin_m;
+        let len = analog[ch[0]].len();
+        let mut out = PlateChannels {
+            fx_n: Vec::with_capacity(len),
+            fy_n: Vec::with_capacity(len),
+            fz_n: Vec::with_capacity(len),
+            mx_nm: Vec::with_capacity(len),
+            my_nm: Vec::with_capacity(len),
+            mz_nm: Vec::with_capacity(len),
+        };
+        // The file's channels are the plate's reaction on the subject; gaitlab keeps the
+        // action on the plate (see the module docs), hence REACTION_SIGN.
+        let mut push = |f: [f64; 3], m: [f64; 3]| {
+            out.fx_n.push(REACTION_SIGN * f[0]);
+            out.fy_n.push(REACTION_SIGN * f[1]);
+            out.fz_n.push(REACTION_SIGN * f[2]);
+            out.mx_nm.push(REACTION_SIGN * m[0]);
+            out.my_nm.push(REACTION_SIGN * m[1]);
+            out.mz_nm.push(REACTION_SIGN * m[2]);
+        };
+        match plate_type {
+            PlateType::Kistler8 => {
+                org[2] = -org[2].abs();
+                origin_m = [0.0, 0.0, -org[2] * u];
+                let (a, bb) = (org[0] * u, org[1] * u);
+                let cols: Vec<&[f64]> = ch.iter().map(|&c| analog[c].as_slice()).collect();
+                // `s` indexes eight parallel channel columns at once; no single iterator fits.
+                #[allow(clippy::needless_range_loop)]
+                for s in 0..len {
+                    let v: [f64; 8] = std::array::from_fn(|k| cols[k][s]);
+                    let f = [v[0] + v[1], v[2] + v[3], v[4] + v[5] + v[6] + v[7]];
+                    let m = [
+                        bb * (v[4] + v[5] - v[6] - v[7]),
+                        a * (v[5] + v[6] - v[4] - v[7]),
+                        bb * (v[1] - v[0]) + a * (v[2] - v[3]),
+                    ];
+                    push(f, m);
+                }
+            }
+            PlateType::SixComponent | PlateType::Calibrated6 => {
+                if org[2] > 0.0 {
+                    org = [-org[0], -org[1], -org[2]];
+                }
+                origin_m = [-org[0] * u, -org[1] * u, -org[2] * u];
+                let (fu, mu) = if plate_type == PlateType::SixComponent {
+                    let mut fu = [0.0; 3];
+                    let mut mu = [0.0; 3];
+                    for k in 0..3 {
+                        let unit = &l.analog_units[ch[k]];
+                        fu[k] = force_unit_n(unit).ok_or_else(|| {
+                            b.err(
+                                p.get("ANALOG", "UNITS").map_or(0, |x| x.offset),
+                                format!("a force unit \"N\" for analog channel {}", ch[k] + 1),
+                                format!("\"{unit}\""),
+                            )
+                        })?;
+                        let unit = &l.analog_units[ch[k + 3]];
+                        mu[k] = moment_unit_nm(unit, u).ok_or_else(|| {
+                            b.err(
+                                p.get("ANALOG", "UNITS").map_or(0, |x| x.offset),
+                                format!(
+                                    "a moment unit \"Nmm\" or \"Nm\" for analog channel {}",
+                                    ch[k + 3] + 1
+                                ),
+                                format!("\"{unit}\""),
+                            )
+                        })?;
+                    }
+                    (fu, mu)
+                } else {
+                    ([1.0; 3], [u; 3])
+                };
+                let matrix = if plate_type == PlateType::Calibrated6 {
+                    let cp = cal.ok_or_else(|| {
+                        b.err(
+                            at("TYPE"),
+                            format!("a FORCE_PLATFORM:CAL_MATRIX for TYPE-4 plate {}", i + 1),
+                            "none",
+                        )
+                    })?;
+                    let d = &cp.dims;
+                    let vals = cp.floats(p.processor);
+                    let (r, cc) = (
+                        d.first().copied().unwrap_or(0),
+                        d.get(1).copied().unwrap_or(0),
+                    );
+                    if d.len() < 2 || r < 6 || cc < 6 || vals.len() < r * cc * (i + 1) {
+                        return Err(b.err(
+                            cp.offset,
+                            format!("a 6 × 6 FORCE_PLATFORM:CAL_MATRIX for plate {}", i + 1),
+                            format!("dimensions {d:?}"),
+                        ));
+                    }
+                    let mut m = [[0.0; 6]; 6];
+                    for (row, mrow) in m.iter_mut().enumerate() {
+                        for (col, x) in mrow.iter_mut().enumerate() {
+                            *x = vals[r * cc * i + col * r + row];
+                        }
+                    }
+                    Some(m)
+                } else {
+                    None
+                };
+                let cols: Vec<&[f64]> = ch.iter().map(|&c| analog[c].as_slice()).collect();
+                // `s` indexes six parallel channel columns at once.
+                #[allow(clippy::needless_range_loop)]
+                for s in 0..len {
+                    let mut v: [f64; 6] = std::array::from_fn(|k| cols[k][s]);
+                    if let Some(m) = &matrix {
+                        let raw = v;
+                        for (row, x) in v.iter_mut().enumerate() {
+                            *x = (0..6).map(|k| m[row][k] * raw[k]).sum();
+                        }
+                    }
+                    push(
+                        [v[0] * fu[0], v[1] * fu[1], v[2] * fu[2]],
+                        [v[3] * mu[0], v[4] * mu[1], v[5] * mu[2]],
+                    );
+                }
+            }
+        }
+        plates.push(ForcePlate {
+            label: labels
+                .get(i)
+                .filter(|s| !s.is_empty())
+                .cloned()
+                .unwrap_or_else(|| format!("FP{}", i + 1)),
+            time,
+            plate_type,
+            corners_m: c,
+            origin_m,
+            channels: out,
+        });
+    }
+    used.sort_unstable();
+    used.dedup();
+    Ok((plates, used))
+}
