@@ -15,8 +15,8 @@ use crate::events::{Contact, EventSettings, detect_contacts, flag_crossovers, ki
 use crate::filter::{FilterSettings, KINEMATIC_CUTOFF_HZ, KINETIC_CUTOFF_HZ, zero_lag_lowpass};
 use crate::kinematics::{JointAngles, Landmarks, joint_angles};
 use crate::progression::{
-    COORDINATION_POINTS, CoordinationCurve, CurveSimilarity, Trajectory, normalised_phase,
-    resample_on_phase, similarity, theta, theta_at_toe_off,
+    COORDINATION_POINTS, CoordinationCurve, CurveSimilarity, TOE_OFF_COP_MIN_LOAD_BW, Trajectory,
+    cop_at_toe_off, normalised_phase, resample_on_phase, similarity, theta,
 };
 use crate::pushoff::{effective_pushoff_impulse, propulsion};
 use crate::strides::{MeanCycle, Stride, StrideSet, mean_cycle, normalise, sample_at, segment};
@@ -763,7 +763,17 @@ fn stride_metrics(
             x_m: &hx,
             y_m: &hy,
         };
-        theta_at_toe_off(&src.cop, &src.time, c.start_index, c.end_index, &hip)
+        let cop = cop_at_toe_off(
+            &src.cop,
+            &src.grf[1],
+            &src.time,
+            c.start_index,
+            c.end_index,
+            TOE_OFF_COP_MIN_LOAD_BW * bw,
+            c.end_s,
+        )?;
+        let th = theta(cop, hip.at(c.end_s));
+        th.is_finite().then_some(th)
     });
     StrideMetrics {
         side,

@@ -231,3 +231,91 @@ mod coordination_tests {
         assert_eq!(sim.knee_rms_deg, Some(0.0));
     }
 }
+
+/// Length of the late-stance window the toe-off CoP is extrapolated from, s.
+pub const TOE_OFF_COP_WINDOW_S: f64 = 0.02;
+/// The vertical load, as a fraction of body weight, above which the CoP is trusted for that
+/// extrapolation.
+pub const TOE_OFF_COP_MIN_LOAD_BW: f64 = 0.1;
+
+/// The CoP at toe-off, extrapolated from late stance.
+///
+/// In the last milliseconds before toe-off the load falls through a few tens of newtons, where
+/// a CoP computed from filtered forces and moments is unreliable: the zero-lag filter mixes in
+/// the heavier load of the preceding ~10 ms (the CoP lags ≈ 1–2 cm behind the toe's motion on
+/// a moving belt), and without filtering the noise of the moments divided by a small force
+/// dominates. So the CoP at toe-off is taken from a straight line fitted (least squares, x and y
+/// against time) through the CoP over the last [`TOE_OFF_COP_WINDOW_S`] of stance during which
+/// the load is at least [`TOE_OFF_COP_MIN_LOAD_BW`] × body weight, evaluated at the toe-off
+/// time. Late in stance the CoP sits under the toe and moves with the belt, so a line is the
+/// right local model. `None` with fewer than 5 such samples.
+pub fn cop_at_toe_off(
+    cop_m: &[[f64; 3]],
+    vertical_n: &[f64],
+    time: &TimeBase,
+    start_index: usize,
+    end_index: usize,
+    min_load_n: f64,
+    toe_off_s: f64,
+) -> Option<[f64; 3]> {
+    let end = end_index.min(cop_m.len()).min(vertical_n.len());
+    let last = (start_index..end)
+        .rev()
+        .find(|&i| vertical_n[i] >= min_load_n && cop_m[i][0].is_finite())?;
+    let t_last = time.time_s(last);
+    let pts: Vec<(f64, [f64; 3])> = (start_index..=last)
+        .filter(|&i| {
+            time.time_s(i) >= t_last - TOE_OFF_COP_WINDOW_S
+                && vertical_n[i] >= min_load_n
+                && cop_m[i].iter().all(|x| x.is_finite())
+        })
+        .map(|i| (time.time_s(i) - t_last, cop_m[i]))
+        .collect();
+    if pts.len() < 5 {
+        return None;
+    }
+    let n = pts.len() as f64;
+    let mt = pts.iter().map(|p| p.0).sum::<f64>() / n;
+    let stt = pts.iter().map(|p| (p.0 - mt).powi(2)).sum::<f64>();
+    let dt = toe_off_s - t_last - mt;
+    let mut out = [0.0; 3];
+    for (k, o) in out.iter_mut().enumerate() {
+        let m = pts.iter().map(|p| p.1[k]).sum::<f64>() / n;
+        let slope = if stt > 0.0 {
+            pts.iter().map(|p| (p.0 - mt) * (p.1[k] - m)).sum::<f64>() / stt
+        } else {
+            0.0
+        };
+        *o = m + slope * dt;
+    }
+    Some(out)
+}
+
+#[cfg(test)]
+mod toe_off_tests {
+    use super::*;
+
+    #[test]
+    fn a_cop_moving_with_the_belt_is_extrapolated_to_toe_off() {
+        // CoP x = 0.1 − 1.5 t (the toe riding a 1.5 m/s belt), load falling linearly from
+        // 600 N to 0 at t = 0.4 s; toe-off (20 N) at t = 0.4 − 20/1500.
+        let tb = TimeBase {
+            rate_hz: 2000.0,
+            first_time_s: 0.0,
+        };
+        let n = 800;
+        let fz: Vec<f64> = (0..n)
+            .map(|i| (1500.0 * (0.4 - tb.time_s(i))).max(0.0))
+            .collect();
+        let cop: Vec<[f64; 3]> = (0..n)
+            .map(|i| [0.1 - 1.5 * tb.time_s(i), 0.0, 0.2])
+            .collect();
+        let t_to = 0.4 - 20.0 / 1500.0;
+        let c = cop_at_toe_off(&cop, &fz, &tb, 0, n, 60.0, t_to).unwrap();
+        assert!(
+            (c[0] - (0.1 - 1.5 * t_to)).abs() < 1e-12 && (c[2] - 0.2).abs() < 1e-12,
+            "{c:?}"
+        );
+        assert!(cop_at_toe_off(&cop, &fz, &tb, 0, 3, 60.0, t_to).is_none());
+    }
+}

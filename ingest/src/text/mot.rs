@@ -25,21 +25,18 @@
 //! `inDegrees=yes`) is reported as the wrong kind of MOT. The clock follows [`crate::text`].
 //!
 //! The writer uses the Rajagopal style (`ground_force_{tag}_…`, tag `r`/`l` for streams labelled
-//! by their side, else the label), prints time exactly, force with 2 decimals (0.01 N), point with
-//! 6 (1 µm) and torque with 4 (1e-4 N·m), states `DataRate=`, and is byte-deterministic. All
+//! by their side, else the label), prints every number exactly (shortest round-trip form: a MOT
+//! is what `gaitlab convert` hands to OpenSim, so it must carry the plate maths' full precision),
+//! states `DataRate=` and the force convention, and is byte-deterministic. All
 //! streams must share one clock, since a MOT file has one time column.
 
-use super::{TextError, fmt_exact, fmt_fixed, parse_number, read_text, uniform_time_base};
+use super::{TextError, fmt_exact, parse_number, read_text, uniform_time_base};
 use crate::frame::AxisMap;
 use crate::trial::{Side, WrenchStream};
 use std::collections::BTreeMap;
 use std::io::Write;
 use std::path::Path;
 
-/// Decimals the writer prints: force (N), point (m), torque (N·m).
-pub const WRITE_DECIMALS_FORCE_N: usize = 2;
-pub const WRITE_DECIMALS_POINT_M: usize = 6;
-pub const WRITE_DECIMALS_TORQUE_NM: usize = 4;
 
 /// Which quantity of a group a column is.
 #[derive(Clone, Copy, PartialEq, Eq, Debug)]
@@ -463,6 +460,8 @@ pub fn write<W: Write>(
     writeln!(w, "nColumns={}", 1 + 9 * wrenches.len())?;
     writeln!(w, "inDegrees=no")?;
     writeln!(w, "DataRate={}", fmt_exact(first.time.rate_hz))?;
+    // OpenSim ignores header lines it does not know; this one says what the columns are.
+    writeln!(w, "gaitlab_convention=force on the body (ground reaction) N; point = centre of pressure m; torque = free moment at the CoP N.m")?;
     writeln!(w, "endheader")?;
     write!(w, "time")?;
     for t in &tags {
@@ -481,13 +480,13 @@ pub fn write<W: Write>(
         write!(w, "{}", fmt_exact(first.time.time_s(i)))?;
         for s in wrenches {
             for x in axes.to_file(s.grf_n[i]) {
-                write!(w, "\t{}", fmt_fixed(x, WRITE_DECIMALS_FORCE_N))?;
+                write!(w, "\t{}", fmt_exact(x))?;
             }
             for x in axes.to_file(s.cop_m[i]) {
-                write!(w, "\t{}", fmt_fixed(x, WRITE_DECIMALS_POINT_M))?;
+                write!(w, "\t{}", fmt_exact(x))?;
             }
             for x in axes.to_file([0.0, s.free_moment_nm[i], 0.0]) {
-                write!(w, "\t{}", fmt_fixed(x, WRITE_DECIMALS_TORQUE_NM))?;
+                write!(w, "\t{}", fmt_exact(x))?;
             }
         }
         writeln!(w)?;
@@ -601,10 +600,10 @@ mod tests {
 
         let cut = &good[..good.len() - 20];
         let e = parse(p, cut, &id).unwrap_err();
-        assert!(matches!(e, TextError::Truncated { line: 11, .. }), "{e}");
+        assert!(matches!(e, TextError::Truncated { line: 12, .. }), "{e}");
 
         let e = parse(p, &good.replacen("\t700.25\t", "\t7OO.25\t", 1), &id).unwrap_err();
-        assert!(matches!(e, TextError::NonNumeric { line: 9, .. }), "{e}");
+        assert!(matches!(e, TextError::NonNumeric { line: 10, .. }), "{e}");
         assert!(e.to_string().contains("ground_force_r_vy"), "{e}");
 
         let e = parse(
@@ -613,7 +612,7 @@ mod tests {
             &id,
         )
         .unwrap_err();
-        assert!(matches!(e, TextError::MissingColumn { line: 8, .. }), "{e}");
+        assert!(matches!(e, TextError::MissingColumn { line: 9, .. }), "{e}");
 
         let e = parse(p, &good.replace("nRows=3", "nRows=4"), &id).unwrap_err();
         assert!(matches!(e, TextError::Truncated { .. }), "{e}");

@@ -1,0 +1,195 @@
+//! `gaitlab convert` and `gaitlab inspect` on OpenSim's C3D test files: the MOT that convert
+//! writes equals OpenSim's own reading of the same C3D (std_walking*_grfs.sto, the Ingest
+//! issue's acceptance: force within 1e-3 N, CoP within 1e-4 m wherever loaded).
+
+use gaitlab_e2e::{gaitlab, repo_root};
+use std::path::{Path, PathBuf};
+
+fn data(rel: &str) -> PathBuf {
+    repo_root()
+        .join("ingest/tests/data/c3d/opensim-core")
+        .join(rel)
+}
+
+/// Column names and rows of an OpenSim table (MOT or STO): whitespace separated after `endheader`.
+fn table(path: &Path) -> (Vec<String>, Vec<Vec<f64>>) {
+    let text = std::fs::read_to_string(path).unwrap();
+    let mut lines = text.lines().skip_while(|l| l.trim() != "endheader").skip(1);
+    let names: Vec<String> = lines
+        .next()
+        .unwrap()
+        .split_whitespace()
+        .map(str::to_string)
+        .collect();
+    let rows = lines
+        .filter(|l| !l.trim().is_empty())
+        .map(|l| l.split_whitespace().map(|x| x.parse().unwrap()).collect())
+        .collect();
+    (names, rows)
+}
+
+fn col(names: &[String], n: &str) -> usize {
+    names
+        .iter()
+        .position(|x| x == n)
+        .unwrap_or_else(|| panic!("no column {n} in {names:?}"))
+}
+
+fn check(stem: &str) {
+    let out = tempfile::tempdir().unwrap();
+    let c3d = data(&format!("{stem}.c3d"));
+    let o = gaitlab(&[
+        "convert",
+        c3d.to_str().unwrap(),
+        "--axes",
+        "+X,+Z,-Y",
+        "--out",
+        out.path().to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(out.path().join(format!("{stem}.trc")).is_file());
+    let (mn, mot) = table(&out.path().join(format!("{stem}.mot")));
+    let (pn, plain) = table(&data(&format!("std_{stem}_grfs.sto")));
+    let (cn, cop) = table(&data(&format!("std_cop_{stem}_grfs.sto")));
+    let mut loaded = 0;
+    for (r, row) in plain.iter().enumerate() {
+        let i = (row[0] * 2000.0).round() as usize;
+        for plate in 1..=2 {
+            let v = |names: &[String], rows: &[f64], q: &str, k: usize| {
+                rows[col(names, &format!("{q}{plate}_{k}"))]
+            };
+            // OpenSim's table is in the C3D's Z-up frame; gaitlab's lab = (X, Z, −Y).
+            let f = [
+                v(&pn, row, "f", 1),
+                v(&pn, row, "f", 3),
+                -v(&pn, row, "f", 2),
+            ];
+            let m = |q: &str| {
+                [0, 1, 2].map(|k| {
+                    mot[i][col(
+                        &mn,
+                        &format!("ground_{q}_{plate}_{}", ["vx", "vy", "vz"][k]),
+                    )]
+                })
+            };
+            let got = m("force");
+            for k in 0..3 {
+                assert!(
+                    (got[k] - f[k]).abs() < 1e-3,
+                    "{stem} t={} plate {plate} F[{k}]: {} vs OpenSim {}",
+                    row[0],
+                    got[k],
+                    f[k]
+                );
+            }
+            if v(&pn, row, "f", 3) > 20.0 {
+                loaded += 1;
+                let c = &cop[r];
+                let p =
+                    [v(&cn, c, "p", 1), v(&cn, c, "p", 3), -v(&cn, c, "p", 2)].map(|x| x / 1000.0);
+                let gp = [0, 1, 2].map(|k| {
+                    mot[i][col(
+                        &mn,
+                        &format!("ground_force_{plate}_p{}", ["x", "y", "z"][k]),
+                    )]
+                });
+                for k in 0..3 {
+                    assert!(
+                        (gp[k] - p[k]).abs() < 1e-4,
+                        "{stem} t={} plate {plate} CoP[{k}]: {} vs {}",
+                        row[0],
+                        gp[k],
+                        p[k]
+                    );
+                }
+                // Free moment about the vertical (C3D +Z = lab +y), N·mm → N·m.
+                let tz = v(&cn, c, "m", 3) / 1000.0;
+                let gt = mot[i][col(&mn, &format!("ground_torque_{plate}_y"))];
+                assert!(
+                    (gt - tz).abs() < 1e-4,
+                    "{stem} t={} plate {plate} Tz: {gt} vs {tz}",
+                    row[0]
+                );
+            }
+        }
+    }
+    assert!(loaded > 10, "{stem}: only {loaded} loaded rows compared");
+}
+
+#[test]
+fn convert_walking2_matches_opensim() {
+    check("walking2");
+}
+
+#[test]
+fn convert_walking5_matches_opensim() {
+    check("walking5");
+}
+
+#[test]
+fn convert_refuses_a_z_up_file_without_axes() {
+    let out = tempfile::tempdir().unwrap();
+    let o = gaitlab(&[
+        "convert",
+        data("walking2.c3d").to_str().unwrap(),
+        "--out",
+        out.path().to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("--axes"));
+    assert!(
+        std::fs::read_dir(out.path()).unwrap().next().is_none(),
+        "nothing written"
+    );
+}
+
+#[test]
+fn inspect_reports_the_provenance_facts() {
+    let o = gaitlab(&["inspect", data("walking2.c3d").to_str().unwrap(), "--json"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let j: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(j["format"], "c3d");
+    // PROVENANCE.md: 250 Hz markers, 2000 Hz analog, two TYPE-2 plates, plate 1 508 × 463.5 mm.
+    assert_eq!(j["markers"]["rate_hz"], 250.0);
+    assert_eq!(j["plates"].as_array().unwrap().len(), 2);
+    assert_eq!(j["plates"][0]["rate_hz"], 2000.0);
+    assert_eq!(j["plates"][0]["type"], "6-component (C3D type 2)");
+    let c = &j["plates"][0]["corners_m"];
+    let d = |a: usize, b: usize, k: usize| {
+        (c[a][k].as_f64().unwrap() - c[b][k].as_f64().unwrap()).abs()
+    };
+    let (w, l) = (d(0, 1, 0).max(d(0, 1, 1)), d(1, 2, 0).max(d(1, 2, 1)));
+    let (short, long) = (w.min(l), w.max(l));
+    assert!(
+        (short - 0.4635).abs() < 1e-4 && (long - 0.508).abs() < 1e-4,
+        "{w} × {l}"
+    );
+    assert!(j["plates"][0]["peak_vertical_n"].as_f64().unwrap() > 700.0);
+    // A foreign MCAP lists its channels.
+    let m = gaitlab(&[
+        "inspect",
+        repo_root()
+            .join("ingest/tests/data/mcap/compressed.mcap")
+            .to_str()
+            .unwrap(),
+        "--json",
+    ]);
+    let j: serde_json::Value = serde_json::from_slice(&m.stdout).unwrap();
+    let tf = j["mcap_channels"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|c| c["topic"] == "/tf")
+        .unwrap();
+    assert_eq!(tf["message_count"], 774);
+}
+
+#[test]
+fn inspect_of_garbage_is_a_clear_error() {
+    let d = tempfile::tempdir().unwrap();
+    let f = d.path().join("x.c3d");
+    std::fs::write(&f, b"not a c3d at all").unwrap();
+    let o = gaitlab(&["inspect", f.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("x.c3d"));
+}
