@@ -5,3 +5,24 @@
 //! continuous domains + guards + reset maps, each tested on its own.
 //!
 //! It must not read lab files or draw: it takes analysis results and returns typed results.
+//!
+//! - [`hybrid`]: generic machinery (Dormand–Prince 5(4) with dense output, RK4, guards with
+//!   direction and arming, event location, zero-order hold).
+//! - [`dslip`]: the point-mass D-SLIP walker, the machinery's test model (golden values).
+//! - [`biped`]: the thesis model — parameters, dynamics, impacts, domains, runs.
+//! - [`control`]: coordination, set-point and passive controllers.
+//! - [`poincare`]: fixed points of return maps, Jacobians, spectra.
+//! - [`simulate`]: the library side of `gaitlab simulate` (TOML spec → run → rows).
+//!
+//! Model, coordinates and every modelling choice: docs/MODEL.md.
+
+// Index loops mirror the matrix notation of the equations (D_ij, J_rc); iterator chains would
+// hide which index is which.
+#![allow(clippy::needless_range_loop)]
+
+pub mod biped;
+pub mod control;
+pub mod dslip;
+pub mod hybrid;
+pub mod poincare;
+pub mod simulate;

@@ -1,0 +1,1352 @@
+//! Runs of the biped: from a state on the AL section, N steps through
+//! AS → AI → DS1 → UL → US → UI → DS2 → AL, with optional joint deviations at the first AL and
+//! push-off impulses at UL from step K; per-sample rows, per-step records and typed failures
+//! (never a panic, never a NaN in the output). Also the return map on S_AL and its fixed
+//! points.
+
+use super::dynamics::{Dynamics, Mode, NQ, Toes};
+use super::impact::{as_to_ds, ds_to_as, ds_to_us, us_to_ds};
+use super::phases::{BipedDomain, GuardKind, NX, split};
+use crate::control::{ActiveSwing, ControlError, Controller, Coordination, SwingPattern};
+use crate::hybrid::{
+    DenseStep, DomainEnd, Dopri5, EventSettings, HybridError, Settings, run_domain,
+};
+use crate::poincare::{
+    FixedPoint, NewtonOptions, PoincareError, fixed_point_parallel, jacobian_parallel, spectrum,
+};
+use serde::{Deserialize, Serialize};
+
+/// Phase label of a sample.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum PhaseName {
+    /// Assisted-leg swing.
+    AS,
+    /// First double stance (after AI).
+    DS1,
+    /// Unassisted-leg swing.
+    US,
+    /// Second double stance (after UI).
+    DS2,
+}
+
+/// Options of one run.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct RunOptions {
+    /// Number of steps (one step = a swing and the double stance after it).
+    pub steps: usize,
+    /// Integration tolerance (rtol = atol).
+    pub tolerance: f64,
+    /// Output sampling period [s]; 0 for no per-sample rows.
+    pub sample_period_s: f64,
+    /// Deviation of the assisted hip angle at the first AL, % of its nominal value.
+    pub hip_deviation_pct: f64,
+    /// Deviation of the assisted knee angle at the first AL [deg].
+    pub knee_deviation_deg: f64,
+    /// Push-off impulse at UL along the unassisted leg [body-weight seconds].
+    pub push_off_bw_s: f64,
+    /// First step (0-based, counting every step) at whose UL the push-off is applied.
+    pub push_off_from_step: usize,
+    /// A phase longer than this is a step timeout [s].
+    pub phase_timeout_s: f64,
+    /// Physical contact checks (default on). Off gives the rules of the prototype in
+    /// research/biped-spike.md, which its gait G3 needs: the assisted foot may dip below the
+    /// ground in mid-swing (AI then needs the foot ahead of the hip and s > 0.5), touchdown
+    /// impulses and stance forces are not checked for sign and friction, and a leg that lands
+    /// may be pulled (spring in tension) instead of failing when it would unload at once
+    /// (r̈ > 0). Falls, flight in single stance, grazing, timeouts and singular decoupling
+    /// are failures either way.
+    pub contact_checks: bool,
+}
+
+impl RunOptions {
+    /// The prototype's rules (`contact_checks = false`) at tolerance 1e-12.
+    pub fn prototype() -> Self {
+        Self {
+            tolerance: 1e-12,
+            contact_checks: false,
+            ..Self::default()
+        }
+    }
+}
+
+impl Default for RunOptions {
+    fn default() -> Self {
+        Self {
+            steps: 2,
+            tolerance: 1e-10,
+            sample_period_s: 0.0,
+            hip_deviation_pct: 0.0,
+            knee_deviation_deg: 0.0,
+            push_off_bw_s: 0.0,
+            push_off_from_step: 0,
+            phase_timeout_s: 3.0,
+            contact_checks: true,
+        }
+    }
+}
+
+/// One output row.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Sample {
+    /// Time [s].
+    pub t_s: f64,
+    /// Phase.
+    pub phase: PhaseName,
+    /// Step index (0-based).
+    pub step: usize,
+    /// Hip x [m].
+    pub x_hip_m: f64,
+    /// Hip y [m].
+    pub y_hip_m: f64,
+    /// Hip ẋ [m/s].
+    pub vx_hip_m_s: f64,
+    /// Hip ẏ [m/s].
+    pub vy_hip_m_s: f64,
+    /// Unassisted leg angle φ_U [rad].
+    pub phi_unassisted_rad: f64,
+    /// Assisted thigh angle φ_1 [rad] (the SLIP angle in stance).
+    pub phi_thigh_rad: f64,
+    /// Assisted shank angle φ_2 [rad].
+    pub phi_shank_rad: f64,
+    /// dφ_U/dt [rad/s].
+    pub phid_unassisted_rad_s: f64,
+    /// dφ_1/dt [rad/s].
+    pub phid_thigh_rad_s: f64,
+    /// dφ_2/dt [rad/s].
+    pub phid_shank_rad_s: f64,
+    /// Unassisted SLIP length (stance) or l0 (swing) [m].
+    pub r_unassisted_m: f64,
+    /// Assisted SLIP length (stance) or hip–foot distance (swing) [m].
+    pub r_assisted_m: f64,
+    /// Assisted hip torque u1 [N m].
+    pub u_hip_assisted_nm: f64,
+    /// Assisted knee torque u2 [N m].
+    pub u_knee_assisted_nm: f64,
+    /// Unassisted hip torque u3 [N m].
+    pub u_hip_unassisted_nm: f64,
+    /// Unassisted GRF x [N].
+    pub grf_unassisted_x_n: f64,
+    /// Unassisted GRF y [N].
+    pub grf_unassisted_y_n: f64,
+    /// Assisted GRF x [N].
+    pub grf_assisted_x_n: f64,
+    /// Assisted GRF y [N].
+    pub grf_assisted_y_n: f64,
+    /// Unassisted GRF x [BW].
+    pub grf_unassisted_x_bw: f64,
+    /// Unassisted GRF y [BW].
+    pub grf_unassisted_y_bw: f64,
+    /// Assisted GRF x [BW].
+    pub grf_assisted_x_bw: f64,
+    /// Assisted GRF y [BW].
+    pub grf_assisted_y_bw: f64,
+    /// Total mechanical energy [J].
+    pub energy_total_j: f64,
+    /// Kinetic energy [J].
+    pub energy_kinetic_j: f64,
+    /// Gravitational energy [J].
+    pub energy_gravity_j: f64,
+    /// Spring energy [J].
+    pub energy_spring_j: f64,
+    /// Work of the joint torques since the start, ∫ q̇ᵀBu dt [J].
+    pub work_joints_j: f64,
+}
+
+/// One step's summary.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct StepRecord {
+    /// Step index.
+    pub step: usize,
+    /// Which leg swung.
+    pub swing_leg_assisted: bool,
+    /// Swing start to the next liftoff [s].
+    pub step_time_s: f64,
+    /// Double-stance time at the end of the step [s].
+    pub double_stance_s: f64,
+    /// Toe-to-toe distance at touchdown [m].
+    pub step_length_m: f64,
+    /// Hip displacement / step time [m/s].
+    pub speed_m_s: f64,
+    /// 60 / step time [steps/min].
+    pub cadence_steps_min: f64,
+    /// Peak |u1| [N m].
+    pub peak_u_hip_assisted_nm: f64,
+    /// Peak |u2| [N m].
+    pub peak_u_knee_assisted_nm: f64,
+    /// Peak |u3| [N m].
+    pub peak_u_hip_unassisted_nm: f64,
+    /// Kinetic energy lost at the touchdown impact [J].
+    pub impact_loss_j: f64,
+    /// Push-off impulse applied at this step's UL [N s].
+    pub push_off_ns: f64,
+}
+
+/// What went wrong.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub enum FailureKind {
+    /// Hip below the fall height.
+    Fall,
+    /// Normal GRF of a stance leg (or a normal impact impulse) below zero.
+    NegativeNormalGrf {
+        /// leg
+        unassisted: bool,
+    },
+    /// Tangential force (or impulse) outside the friction cone.
+    FrictionViolated {
+        /// leg
+        unassisted: bool,
+    },
+    /// A stance leg reached l0 outside its liftoff event (flight).
+    Flight {
+        /// leg
+        unassisted: bool,
+    },
+    /// The assisted foot touched the ground behind the hip, or started below it.
+    ToeScuff,
+    /// A guard was crossed tangentially.
+    GrazingEvent,
+    /// Two events at once.
+    SimultaneousEvents,
+    /// A phase exceeded the timeout.
+    StepTimeout,
+    /// L_gL_f h singular.
+    SingularDecoupling,
+    /// The controller's pattern is unusable.
+    BadController,
+    /// The start state is not on S_AL or not well posed.
+    BadInitialState,
+    /// The integrator failed (step underflow, non-finite state).
+    Integration,
+    /// The impact system was singular.
+    SingularImpact,
+}
+
+/// A typed failure with where it happened.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, thiserror::Error)]
+#[error("{kind:?} in {phase:?} of step {step} at t = {t_s} s")]
+pub struct Failure {
+    /// What.
+    pub kind: FailureKind,
+    /// Step index.
+    pub step: usize,
+    /// Time [s].
+    pub t_s: f64,
+    /// Phase.
+    pub phase: PhaseName,
+}
+
+/// Everything a run produced.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct RunResult {
+    /// Per-sample rows.
+    pub samples: Vec<Sample>,
+    /// Per-step records.
+    pub steps: Vec<StepRecord>,
+    /// The failure that ended the run, if any.
+    pub failure: Option<Failure>,
+    /// Section coordinates (x − z_U, y, ẋ, ẏ) at every AL reached.
+    pub sections: Vec<[f64; 4]>,
+    /// Swing patterns in force, in order.
+    pub swings: Vec<ActiveSwing>,
+    /// Time of the last event reached [s].
+    pub end_time_s: f64,
+    /// Guard value at every located terminal event (≈ 0).
+    pub event_residuals: Vec<f64>,
+}
+
+/// Simulator: borrows the immutable model and controller.
+#[derive(Debug, Clone, Copy)]
+pub struct Simulator<'a> {
+    /// Model.
+    pub dy: &'a Dynamics,
+    /// Controller.
+    pub ctrl: &'a Controller,
+    /// Options.
+    pub opts: RunOptions,
+}
+
+struct Recorder {
+    samples: Vec<Sample>,
+    next_sample: f64,
+    peaks: [f64; 3],
+    phase: PhaseName,
+    step: usize,
+    period: f64,
+    bw: f64,
+    events: Vec<f64>,
+}
+
+impl Recorder {
+    fn observe(&mut self, dom: &BipedDomain, d: &DenseStep<NX>, t_stop: f64) {
+        // peaks at the end of every accepted step (the evaluation there is cached)
+        {
+            let y = if t_stop >= d.t1() {
+                d.y1()
+            } else {
+                d.eval(t_stop)
+            };
+            let ev = dom.eval(&y);
+            for i in 0..3 {
+                self.peaks[i] = self.peaks[i].max(ev.u[i].abs());
+            }
+        }
+        if self.period <= 0.0 {
+            return;
+        }
+        while self.next_sample <= t_stop {
+            let y = d.eval(self.next_sample);
+            let s = sample(dom, &y, self.next_sample, self.phase, self.step, self.bw);
+            self.samples.push(s);
+            self.next_sample += self.period;
+        }
+    }
+}
+
+fn finite_or_zero(v: f64) -> f64 {
+    if v.is_finite() { v } else { 0.0 }
+}
+
+/// One output row from a domain state.
+pub fn sample(
+    dom: &BipedDomain,
+    y: &[f64; NX],
+    t: f64,
+    phase: PhaseName,
+    step: usize,
+    bw: f64,
+) -> Sample {
+    let (q, qd) = split(y);
+    let ev = dom.eval(y);
+    let tm = &ev.terms;
+    let l0 = dom.dy.params.rest_length_m;
+    let (su, sa) = (tm.stance_u, tm.stance_a);
+    let (pu, pud, ru) = match dom.mode {
+        Mode::UnassistedSwing => (q[2], qd[2], l0),
+        _ => su.map_or((0.0, 0.0, l0), |l| (l.phi, l.phid, l.r)),
+    };
+    let (p1, p2, p1d, p2d, ra) = match dom.mode {
+        Mode::AssistedSwing => {
+            let f = dom.dy.assisted_foot(&q).0;
+            (q[2], q[3], qd[2], qd[3], (q[0] - f[0]).hypot(q[1] - f[1]))
+        }
+        _ => sa.map_or((0.0, 0.0, 0.0, 0.0, l0), |l| {
+            (l.phi, l.phi, l.phid, l.phid, l.r)
+        }),
+    };
+    let gu = dom.grf(&ev, y, true).unwrap_or([0.0; 2]);
+    let ga = dom.grf(&ev, y, false).unwrap_or([0.0; 2]);
+    let f = finite_or_zero;
+    Sample {
+        t_s: t,
+        phase,
+        step,
+        x_hip_m: f(q[0]),
+        y_hip_m: f(q[1]),
+        vx_hip_m_s: f(qd[0]),
+        vy_hip_m_s: f(qd[1]),
+        phi_unassisted_rad: f(pu),
+        phi_thigh_rad: f(p1),
+        phi_shank_rad: f(p2),
+        phid_unassisted_rad_s: f(pud),
+        phid_thigh_rad_s: f(p1d),
+        phid_shank_rad_s: f(p2d),
+        r_unassisted_m: f(ru),
+        r_assisted_m: f(ra),
+        u_hip_assisted_nm: f(ev.u[0]),
+        u_knee_assisted_nm: f(ev.u[1]),
+        u_hip_unassisted_nm: f(ev.u[2]),
+        grf_unassisted_x_n: f(gu[0]),
+        grf_unassisted_y_n: f(gu[1]),
+        grf_assisted_x_n: f(ga[0]),
+        grf_assisted_y_n: f(ga[1]),
+        grf_unassisted_x_bw: f(gu[0] / bw),
+        grf_unassisted_y_bw: f(gu[1] / bw),
+        grf_assisted_x_bw: f(ga[0] / bw),
+        grf_assisted_y_bw: f(ga[1] / bw),
+        energy_total_j: f(tm.energy()),
+        energy_kinetic_j: f(tm.kinetic),
+        energy_gravity_j: f(tm.gravity_energy),
+        energy_spring_j: f(tm.spring_energy),
+        work_joints_j: f(y[2 * NQ]),
+    }
+}
+
+fn kind_of_guard(k: GuardKind) -> FailureKind {
+    match k {
+        GuardKind::Fall => FailureKind::Fall,
+        GuardKind::Flight { unassisted } => FailureKind::Flight { unassisted },
+        GuardKind::NegativeGrf { unassisted } => FailureKind::NegativeNormalGrf { unassisted },
+        GuardKind::Friction { unassisted } => FailureKind::FrictionViolated { unassisted },
+        GuardKind::Decoupling => FailureKind::SingularDecoupling,
+        GuardKind::Touchdown | GuardKind::Liftoff => FailureKind::Integration,
+    }
+}
+
+fn kind_of_hybrid(e: HybridError, held: Option<ControlError>) -> FailureKind {
+    match e {
+        HybridError::SampleFailed { .. } => {
+            held.map_or(FailureKind::BadController, kind_of_control)
+        }
+        HybridError::Grazing { .. } => FailureKind::GrazingEvent,
+        HybridError::Simultaneous { .. } => FailureKind::SimultaneousEvents,
+        HybridError::Integration(_) => FailureKind::Integration,
+    }
+}
+
+fn kind_of_control(e: ControlError) -> FailureKind {
+    match e {
+        ControlError::SingularDecoupling { .. } => FailureKind::SingularDecoupling,
+        _ => FailureKind::BadController,
+    }
+}
+
+/// The state of a phase end.
+struct PhaseOut {
+    t: f64,
+    y: [f64; NX],
+}
+
+impl<'a> Simulator<'a> {
+    /// New simulator.
+    pub fn new(dy: &'a Dynamics, ctrl: &'a Controller, opts: RunOptions) -> Self {
+        Self { dy, ctrl, opts }
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn phase(
+        &self,
+        solver: &mut Dopri5,
+        dom: &mut BipedDomain<'a>,
+        rec: &mut Recorder,
+        t0: f64,
+        y0: &[f64; NX],
+        name: PhaseName,
+        step: usize,
+        terminal: GuardKind,
+    ) -> Result<PhaseOut, Failure> {
+        let fail = |kind, t| Failure {
+            kind,
+            step,
+            t_s: t,
+            phase: name,
+        };
+        rec.phase = name;
+        rec.step = step;
+        let ev = EventSettings::default();
+        let end = run_domain(
+            dom,
+            solver,
+            &ev,
+            t0,
+            y0,
+            t0 + self.opts.phase_timeout_s,
+            &mut |d, s, t| rec.observe(d, s, t),
+        )
+        .map_err(|e| {
+            let t = match e {
+                HybridError::SampleFailed { t }
+                | HybridError::Grazing { t, .. }
+                | HybridError::Simultaneous { t, .. } => t,
+                HybridError::Integration(_) => t0,
+            };
+            fail(kind_of_hybrid(e, dom.held_error), t)
+        })?;
+        match end {
+            DomainEnd::TimeLimit { t, .. } => Err(fail(FailureKind::StepTimeout, t)),
+            DomainEnd::Event(e) => {
+                let k = dom.guard_kind(e.guard);
+                rec.events.push(e.value);
+                if k == terminal {
+                    Ok(PhaseOut { t: e.t, y: e.y })
+                } else {
+                    Err(fail(kind_of_guard(k), e.t))
+                }
+            }
+        }
+    }
+
+    /// Run from section state `s` = (x − z_U, y, ẋ, ẏ) on S_AL (the assisted toe is where
+    /// the assisted leg has length l0 behind the hip).
+    pub fn run(&self, s: &[f64; 4]) -> RunResult {
+        let mut out = RunResult::default();
+        let p = &self.dy.params;
+        let bw = p.body_weight();
+        let mut rec = Recorder {
+            samples: Vec::new(),
+            next_sample: 0.0,
+            peaks: [0.0; 3],
+            phase: PhaseName::AS,
+            step: 0,
+            period: self.opts.sample_period_s,
+            bw,
+            events: Vec::new(),
+        };
+        let result = self.run_inner(s, &mut rec, &mut out);
+        out.samples = rec.samples;
+        out.event_residuals = rec.events;
+        if let Err(f) = result {
+            out.failure = Some(f);
+        }
+        out
+    }
+
+    fn run_inner(
+        &self,
+        s: &[f64; 4],
+        rec: &mut Recorder,
+        out: &mut RunResult,
+    ) -> Result<(), Failure> {
+        let p = &self.dy.params;
+        let l0 = p.rest_length_m;
+        let mut solver = Dopri5::new(Settings::with_tol(self.opts.tolerance));
+        let bad = |t| Failure {
+            kind: FailureKind::BadInitialState,
+            step: 0,
+            t_s: t,
+            phase: PhaseName::AS,
+        };
+        if !(s.iter().all(|v| v.is_finite()) && s[1] > 0.0 && s[1] < l0) {
+            return Err(bad(0.0));
+        }
+        let mut toes = Toes {
+            unassisted: 0.0,
+            assisted: s[0] - (l0 * l0 - s[1] * s[1]).sqrt(),
+        };
+        if toes.assisted >= toes.unassisted {
+            return Err(bad(0.0));
+        }
+        let mut q = [s[0], s[1], 0.0, 0.0];
+        let mut qd = [s[2], s[3], 0.0, 0.0];
+        let mut t = 0.0;
+        let mut extra = [0.0; 2];
+        let mut step = 0usize;
+        let pack = |q: &[f64; NQ], qd: &[f64; NQ], extra: &[f64; 2]| {
+            let mut y = [0.0; NX];
+            y[..NQ].copy_from_slice(q);
+            y[NQ..2 * NQ].copy_from_slice(qd);
+            y[2 * NQ] = extra[0];
+            y[2 * NQ + 1] = extra[1];
+            y
+        };
+        while step < self.opts.steps {
+            // ---- AL → AS
+            let t_step = t;
+            let x_step = q[0];
+            let (mut qa, qda) = ds_to_as(self.dy, &toes, &q, &qd);
+            if step == 0 {
+                let phi_u = self
+                    .dy
+                    .terms(Mode::DoubleStance, &toes, &q, &qd)
+                    .stance_u
+                    .map_or(0.0, |l| l.phi);
+                let hip = qa[2] - phi_u;
+                let knee = qa[3] - qa[2];
+                qa[2] = phi_u + hip * (1.0 + self.opts.hip_deviation_pct / 100.0);
+                qa[3] = qa[2] + knee + self.opts.knee_deviation_deg.to_radians();
+                if self.dy.assisted_foot(&qa).0[1] < -1e-12 {
+                    return Err(Failure {
+                        kind: FailureKind::ToeScuff,
+                        step,
+                        t_s: t,
+                        phase: PhaseName::AS,
+                    });
+                }
+            }
+            let fail_at = |kind, t, phase| Failure {
+                kind,
+                step,
+                t_s: t,
+                phase,
+            };
+            let terms = self.dy.terms(Mode::AssistedSwing, &toes, &qa, &qda);
+            let swing = self
+                .ctrl
+                .start_swing(&terms, &qa, &qda)
+                .map_err(|e| fail_at(kind_of_control(e), t, PhaseName::AS))?;
+            if let Some(sw) = swing {
+                out.swings.push(sw);
+            }
+            let mut dom = BipedDomain {
+                dy: self.dy,
+                mode: Mode::AssistedSwing,
+                toes,
+                ctrl: self.ctrl,
+                swing,
+                trailing_unassisted: true,
+                held: [0.0; 3],
+                held_error: None,
+                cache: Default::default(),
+                contact_checks: self.opts.contact_checks,
+            };
+            rec.peaks = [0.0; 3];
+            let ai = self.phase(
+                &mut solver,
+                &mut dom,
+                rec,
+                t,
+                &pack(&qa, &qda, &extra),
+                PhaseName::AS,
+                step,
+                GuardKind::Touchdown,
+            )?;
+            let (q1, qd1) = split(&ai.y);
+            extra = [ai.y[2 * NQ], ai.y[2 * NQ + 1]];
+            let foot = self.dy.assisted_foot(&q1).0;
+            if foot[0] <= q1[0] {
+                return Err(fail_at(FailureKind::ToeScuff, ai.t, PhaseName::AS));
+            }
+            let imp = self.dy.assisted_impact(&toes, &q1, &qd1).ok_or(fail_at(
+                FailureKind::SingularImpact,
+                ai.t,
+                PhaseName::AS,
+            ))?;
+            if self.opts.contact_checks && imp.foot_impulse[1] < 0.0 {
+                return Err(fail_at(
+                    FailureKind::NegativeNormalGrf { unassisted: false },
+                    ai.t,
+                    PhaseName::AS,
+                ));
+            }
+            if self.opts.contact_checks
+                && imp.foot_impulse[0].abs() > p.friction_mu * imp.foot_impulse[1]
+            {
+                return Err(fail_at(
+                    FailureKind::FrictionViolated { unassisted: false },
+                    ai.t,
+                    PhaseName::AS,
+                ));
+            }
+            let (toes1, qds, qdds) = as_to_ds(&toes, &q1, &imp.qd_plus, foot[0]);
+            toes = toes1;
+            let mut dom = BipedDomain {
+                dy: self.dy,
+                mode: Mode::DoubleStance,
+                toes,
+                ctrl: self.ctrl,
+                swing: None,
+                trailing_unassisted: true,
+                held: [0.0; 3],
+                held_error: None,
+                cache: Default::default(),
+                contact_checks: self.opts.contact_checks,
+            };
+            if self.opts.contact_checks
+                && dom.leading_leg_acceleration(&pack(&qds, &qdds, &extra)) > 0.0
+            {
+                return Err(fail_at(
+                    FailureKind::Flight { unassisted: false },
+                    ai.t,
+                    PhaseName::DS1,
+                ));
+            }
+            let ul = self.phase(
+                &mut solver,
+                &mut dom,
+                rec,
+                ai.t,
+                &pack(&qds, &qdds, &extra),
+                PhaseName::DS1,
+                step,
+                GuardKind::Liftoff,
+            )?;
+            let (q2, qd2) = split(&ul.y);
+            extra = [ul.y[2 * NQ], ul.y[2 * NQ + 1]];
+            let (qu, mut qdu) = ds_to_us(self.dy, &toes, &q2, &qd2);
+            let mut push = 0.0;
+            if self.opts.push_off_bw_s > 0.0 && step >= self.opts.push_off_from_step {
+                push = self.opts.push_off_bw_s * p.body_weight();
+                qdu = self
+                    .dy
+                    .push_off(&toes, &qu, &qdu, push)
+                    .ok_or(fail_at(FailureKind::SingularImpact, ul.t, PhaseName::DS1))?
+                    .0;
+            }
+            let dt = ul.t - t_step;
+            out.steps.push(StepRecord {
+                step,
+                swing_leg_assisted: true,
+                step_time_s: dt,
+                double_stance_s: ul.t - ai.t,
+                step_length_m: toes.assisted - toes.unassisted,
+                speed_m_s: (q2[0] - x_step) / dt,
+                cadence_steps_min: 60.0 / dt,
+                peak_u_hip_assisted_nm: rec.peaks[0],
+                peak_u_knee_assisted_nm: rec.peaks[1],
+                peak_u_hip_unassisted_nm: rec.peaks[2],
+                impact_loss_j: imp.kinetic_before - imp.kinetic_after,
+                push_off_ns: push,
+            });
+            t = ul.t;
+            out.end_time_s = t;
+            step += 1;
+            if step >= self.opts.steps {
+                break;
+            }
+            // ---- UL → US
+            let t_step = t;
+            let x_step = qu[0];
+            let fail_at = |kind, t, phase| Failure {
+                kind,
+                step,
+                t_s: t,
+                phase,
+            };
+            let terms = self.dy.terms(Mode::UnassistedSwing, &toes, &qu, &qdu);
+            let swing = self
+                .ctrl
+                .start_swing(&terms, &qu, &qdu)
+                .map_err(|e| fail_at(kind_of_control(e), t, PhaseName::US))?;
+            if let Some(sw) = swing {
+                out.swings.push(sw);
+            }
+            let mut dom = BipedDomain {
+                dy: self.dy,
+                mode: Mode::UnassistedSwing,
+                toes,
+                ctrl: self.ctrl,
+                swing,
+                trailing_unassisted: false,
+                held: [0.0; 3],
+                held_error: None,
+                cache: Default::default(),
+                contact_checks: self.opts.contact_checks,
+            };
+            rec.peaks = [0.0; 3];
+            let ui = self.phase(
+                &mut solver,
+                &mut dom,
+                rec,
+                t,
+                &pack(&qu, &qdu, &extra),
+                PhaseName::US,
+                step,
+                GuardKind::Touchdown,
+            )?;
+            let (q3, qd3) = split(&ui.y);
+            extra = [ui.y[2 * NQ], ui.y[2 * NQ + 1]];
+            let foot = self.dy.unassisted_foot(&q3).0;
+            let imp = self.dy.unassisted_impact(&toes, &q3, &qd3).ok_or(fail_at(
+                FailureKind::SingularImpact,
+                ui.t,
+                PhaseName::US,
+            ))?;
+            if self.opts.contact_checks && imp.foot_impulse[1] < 0.0 {
+                return Err(fail_at(
+                    FailureKind::NegativeNormalGrf { unassisted: true },
+                    ui.t,
+                    PhaseName::US,
+                ));
+            }
+            if self.opts.contact_checks
+                && imp.foot_impulse[0].abs() > p.friction_mu * imp.foot_impulse[1]
+            {
+                return Err(fail_at(
+                    FailureKind::FrictionViolated { unassisted: true },
+                    ui.t,
+                    PhaseName::US,
+                ));
+            }
+            let (toes2, qds, qdds) = us_to_ds(&toes, &q3, &imp.qd_plus, foot[0]);
+            toes = toes2;
+            let mut dom = BipedDomain {
+                dy: self.dy,
+                mode: Mode::DoubleStance,
+                toes,
+                ctrl: self.ctrl,
+                swing: None,
+                trailing_unassisted: false,
+                held: [0.0; 3],
+                held_error: None,
+                cache: Default::default(),
+                contact_checks: self.opts.contact_checks,
+            };
+            if self.opts.contact_checks
+                && dom.leading_leg_acceleration(&pack(&qds, &qdds, &extra)) > 0.0
+            {
+                return Err(fail_at(
+                    FailureKind::Flight { unassisted: true },
+                    ui.t,
+                    PhaseName::DS2,
+                ));
+            }
+            let al = self.phase(
+                &mut solver,
+                &mut dom,
+                rec,
+                ui.t,
+                &pack(&qds, &qdds, &extra),
+                PhaseName::DS2,
+                step,
+                GuardKind::Liftoff,
+            )?;
+            let (q4, qd4) = split(&al.y);
+            extra = [al.y[2 * NQ], al.y[2 * NQ + 1]];
+            let dt = al.t - t_step;
+            out.steps.push(StepRecord {
+                step,
+                swing_leg_assisted: false,
+                step_time_s: dt,
+                double_stance_s: al.t - ui.t,
+                step_length_m: toes.unassisted - toes.assisted,
+                speed_m_s: (q4[0] - x_step) / dt,
+                cadence_steps_min: 60.0 / dt,
+                peak_u_hip_assisted_nm: rec.peaks[0],
+                peak_u_knee_assisted_nm: rec.peaks[1],
+                peak_u_hip_unassisted_nm: rec.peaks[2],
+                impact_loss_j: imp.kinetic_before - imp.kinetic_after,
+                push_off_ns: 0.0,
+            });
+            out.sections
+                .push([q4[0] - toes.unassisted, q4[1], qd4[0], qd4[1]]);
+            q = q4;
+            qd = qd4;
+            t = al.t;
+            out.end_time_s = t;
+            step += 1;
+        }
+        Ok(())
+    }
+
+    /// Return map P on S_AL: one gait cycle (two steps) from section coordinates
+    /// (x − z_U, y, ẋ, ẏ).
+    pub fn return_map(&self, s: &[f64]) -> Result<Vec<f64>, Failure> {
+        let sim = Simulator {
+            opts: RunOptions {
+                steps: 2,
+                sample_period_s: 0.0,
+                hip_deviation_pct: 0.0,
+                knee_deviation_deg: 0.0,
+                ..self.opts
+            },
+            ..*self
+        };
+        let r = sim.run(&[s[0], s[1], s[2], s[3]]);
+        if let Some(f) = r.failure {
+            return Err(f);
+        }
+        r.sections.last().map(|v| v.to_vec()).ok_or(Failure {
+            kind: FailureKind::Integration,
+            step: 0,
+            t_s: r.end_time_s,
+            phase: PhaseName::DS2,
+        })
+    }
+}
+
+/// The coordination controller with the patterns of a run frozen (no re-matching of α_0, α_1
+/// and θ_s), for Poincaré Jacobians.
+pub fn freeze(c: &Coordination, swings: &[ActiveSwing]) -> Option<Controller> {
+    let a = swings.first()?;
+    let u = swings.get(1)?;
+    let pat = |s: &ActiveSwing| SwingPattern {
+        coefficients: (0..s.n)
+            .map(|i| s.rows[i].coefficients().to_vec())
+            .collect(),
+        theta_start_rad: s.theta_s,
+        theta_end_rad: s.theta_f,
+        match_start: false,
+    };
+    Some(Controller::Coordination(Coordination {
+        assisted: pat(a),
+        unassisted: pat(u),
+        ..c.clone()
+    }))
+}
+
+/// Fixed point of the return map with the spectrum of its Jacobian. With a coordination
+/// controller that re-matches its patterns, the Jacobian is taken with the patterns frozen at
+/// the fixed point (the controller a device would run).
+pub fn biped_fixed_point(
+    dy: &Dynamics,
+    ctrl: &Controller,
+    opts: RunOptions,
+    guess: &[f64; 4],
+    newton: &NewtonOptions,
+) -> Result<FixedPoint, PoincareError<Failure>> {
+    let sim = Simulator::new(dy, ctrl, opts);
+    let map = |s: &[f64]| sim.return_map(s);
+    let rematched = matches!(ctrl, Controller::Coordination(c)
+        if c.assisted.match_start || c.unassisted.match_start);
+    let solve_opts = NewtonOptions {
+        final_jacobian: newton.final_jacobian && !rematched,
+        ..*newton
+    };
+    let mut fp = fixed_point_parallel(&map, guess, &solve_opts)?;
+    if let Controller::Coordination(c) = ctrl
+        && rematched
+        && newton.final_jacobian
+    {
+        let x = [fp.x[0], fp.x[1], fp.x[2], fp.x[3]];
+        let r = Simulator::new(dy, ctrl, RunOptions { steps: 2, ..opts }).run(&x);
+        if let Some(frozen) = freeze(c, &r.swings) {
+            let fsim = Simulator::new(dy, &frozen, opts);
+            let fmap = |s: &[f64]| fsim.return_map(s);
+            let jac = jacobian_parallel(&fmap, &fp.x, newton).map_err(PoincareError::Map)?;
+            let (ev, rho) = spectrum(&jac);
+            fp.jacobian = jac;
+            fp.eigenvalues = ev;
+            fp.spectral_radius = rho;
+        }
+    }
+    Ok(fp)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::biped::BipedParams;
+    use crate::control::{Gains, NominalSwing, SetPoint, SwingCoordinates};
+
+    fn reference() -> (Dynamics, Controller) {
+        (
+            Dynamics::new(BipedParams::default()),
+            Controller::Coordination(Coordination::reference()),
+        )
+    }
+
+    fn groups(samples: &[Sample]) -> Vec<Vec<Sample>> {
+        let mut out: Vec<Vec<Sample>> = Vec::new();
+        for s in samples {
+            match out.last_mut() {
+                Some(g) if g[0].phase == s.phase && g[0].step == s.step => g.push(*s),
+                _ => out.push(vec![*s]),
+            }
+        }
+        out
+    }
+
+    #[test]
+    fn reference_gait_reproduces_the_prototype_fixed_point() {
+        // research/biped-spike.md, gait G3 (an independent Python implementation of the same
+        // model choices): X* = (−0.1968, 0.9666, 1.1589, −0.1472), eigenvalues
+        // −0.108 ± 0.855i, 0.007, 0 (ρ 0.86), speed 0.928 m/s, steps 0.468 / 0.453 m, cycle
+        // 0.992 s, AS/DS/US/DS 0.478/0.056/0.361/0.097 s, peak |u| 108/27/620 N m, impact
+        // losses 35/120 J. Its Bézier coefficients are printed to 3 decimals, so agreement is
+        // expected to the printed digits, not beyond.
+        let (dy, ctrl) = reference();
+        let opts = RunOptions::prototype();
+        let fp = biped_fixed_point(
+            &dy,
+            &ctrl,
+            opts,
+            &Coordination::REFERENCE_SECTION,
+            &NewtonOptions::default(),
+        )
+        .unwrap();
+        assert!(fp.residual < 1e-10);
+        for (a, b) in fp.x.iter().zip(Coordination::REFERENCE_SECTION) {
+            assert!((a - b).abs() < 1e-3, "{:?}", fp.x);
+        }
+        assert!(
+            (fp.spectral_radius - 0.86).abs() < 0.01,
+            "{}",
+            fp.spectral_radius
+        );
+        let complex = fp.eigenvalues.iter().find(|e| e.1 > 0.0).unwrap();
+        assert!(
+            (complex.0 + 0.108).abs() < 0.005 && (complex.1 - 0.855).abs() < 0.005,
+            "{complex:?}"
+        );
+        // the translation-free AL section has a structural zero eigenvalue
+        assert!(fp.eigenvalues.iter().any(|e| e.0.hypot(e.1) < 1e-6));
+        let r = Simulator::new(&dy, &ctrl, opts).run(&[fp.x[0], fp.x[1], fp.x[2], fp.x[3]]);
+        assert!(r.failure.is_none());
+        let (a, u) = (r.steps[0], r.steps[1]);
+        let cycle = a.step_time_s + u.step_time_s;
+        assert!((cycle - 0.992).abs() < 0.002, "{cycle}");
+        assert!(((a.step_length_m + u.step_length_m) / cycle - 0.928).abs() < 0.002);
+        assert!((a.step_length_m - 0.468).abs() < 0.001 && (u.step_length_m - 0.453).abs() < 0.001);
+        assert!((a.step_time_s - a.double_stance_s - 0.478).abs() < 0.001);
+        assert!(
+            (a.double_stance_s - 0.056).abs() < 0.001 && (u.double_stance_s - 0.097).abs() < 0.001
+        );
+        assert!((a.peak_u_hip_assisted_nm - 108.0).abs() < 2.0);
+        assert!((a.peak_u_knee_assisted_nm - 27.0).abs() < 1.0);
+        assert!((u.peak_u_hip_unassisted_nm - 620.0).abs() < 5.0);
+        assert!((a.impact_loss_j - 35.0).abs() < 0.5 && (u.impact_loss_j - 120.0).abs() < 0.5);
+        // every located event sits on its guard
+        assert!(
+            r.event_residuals.iter().all(|g| g.abs() <= 1e-10),
+            "{:?}",
+            r.event_residuals
+        );
+    }
+
+    #[test]
+    fn passive_energy_is_constant_within_each_phase() {
+        // every domain with zero torque, 0.25 s from the reference AL state (AS, DS) or its
+        // mirror (US), at tol 1e-12: |E − E0| ≤ 1e-8 E0 at every step end and mid-step
+        use crate::biped::impact::{ds_to_as, ds_to_us};
+        use crate::hybrid::Domain;
+        let dy = Dynamics::new(BipedParams::default());
+        let ctrl = Controller::Passive;
+        let s = Coordination::REFERENCE_SECTION;
+        let back = (1.0f64 - s[1] * s[1]).sqrt();
+        let toes = Toes {
+            unassisted: 0.0,
+            assisted: s[0] - back,
+        };
+        let q = [s[0], s[1], 0.0, 0.0];
+        let qd = [s[2], s[3], 0.0, 0.0];
+        let mirrored = Toes {
+            unassisted: s[0] - back,
+            assisted: 0.0,
+        };
+        let (qa, qda) = ds_to_as(&dy, &toes, &q, &qd);
+        let (qu, qdu) = ds_to_us(&dy, &mirrored, &q, &qd);
+        let cases = [
+            (Mode::AssistedSwing, toes, qa, qda, true),
+            (Mode::DoubleStance, toes, q, qd, false),
+            (Mode::UnassistedSwing, mirrored, qu, qdu, false),
+        ];
+        for (mode, toes, q, qd, trailing_u) in cases {
+            let dom = BipedDomain {
+                dy: &dy,
+                mode,
+                toes,
+                ctrl: &ctrl,
+                swing: None,
+                trailing_unassisted: trailing_u,
+                held: [0.0; 3],
+                held_error: None,
+                cache: Default::default(),
+                contact_checks: true,
+            };
+            let mut y = [0.0; NX];
+            y[..NQ].copy_from_slice(&q);
+            y[NQ..2 * NQ].copy_from_slice(&qd);
+            let energy = |y: &[f64; NX]| {
+                let (q, qd) = split(y);
+                dy.terms(mode, &toes, &q, &qd).energy()
+            };
+            let e0 = energy(&y);
+            let mut worst: f64 = 0.0;
+            let mut f = |t: f64, y: &[f64; NX], d: &mut [f64; NX]| dom.rhs(t, y, d);
+            let mut solver = Dopri5::new(Settings::with_tol(1e-12));
+            let end = solver
+                .integrate(&mut f, 0.0, &y, 0.25, &mut |d: &DenseStep<NX>| {
+                    worst = worst.max((energy(&d.y1()) - e0).abs());
+                })
+                .unwrap();
+            worst = worst.max((energy(&end) - e0).abs());
+            assert!(worst <= 1e-8 * e0, "{mode:?}: drift {worst} of {e0}");
+            assert_eq!(end[2 * NQ], 0.0, "no work without torque");
+        }
+    }
+
+    #[test]
+    fn power_balance_holds_in_actuated_phases() {
+        // E(t) − E(t0) = ∫ q̇ᵀBu dt within every phase (the work is integrated as a state)
+        let (dy, ctrl) = reference();
+        let opts = RunOptions {
+            sample_period_s: 0.002,
+            ..RunOptions::prototype()
+        };
+        let r = Simulator::new(&dy, &ctrl, opts).run(&Coordination::REFERENCE_SECTION);
+        assert!(r.failure.is_none());
+        let mut largest_work: f64 = 0.0;
+        for g in groups(&r.samples) {
+            let (e0, w0) = (g[0].energy_total_j, g[0].work_joints_j);
+            for s in &g {
+                let de = s.energy_total_j - e0;
+                let dw = s.work_joints_j - w0;
+                largest_work = largest_work.max(dw.abs());
+                assert!(
+                    (de - dw).abs() <= 1e-8 * e0,
+                    "{:?} t {}: ΔE {de} vs W {dw}",
+                    s.phase,
+                    s.t_s
+                );
+            }
+        }
+        assert!(
+            largest_work > 1.0,
+            "the test must see real work: {largest_work}"
+        );
+    }
+
+    #[test]
+    fn output_follows_the_closed_loop_linear_dynamics() {
+        // exact model, no saturation: ÿ + (Kd/ε) ẏ + (Kp/ε²) y = 0; with Kp = 1, Kd = 2 the
+        // solution is y(t) = (y0 + (ẏ0 + y0/ε) t) e^{−t/ε}
+        let (dy, ctrl) = reference();
+        let fp_run = Simulator::new(&dy, &ctrl, RunOptions::prototype())
+            .run(&Coordination::REFERENCE_SECTION);
+        let Controller::Coordination(c) = &ctrl else {
+            unreachable!()
+        };
+        let frozen = freeze(c, &fp_run.swings).unwrap();
+        let opts = RunOptions {
+            steps: 1,
+            sample_period_s: 0.001,
+            knee_deviation_deg: 3.0,
+            hip_deviation_pct: -5.0,
+            ..RunOptions::prototype()
+        };
+        let r = Simulator::new(&dy, &frozen, opts).run(&Coordination::REFERENCE_SECTION);
+        let sw = fp_run.swings[0];
+        let eps = Gains::default().epsilon;
+        let out_at = |s: &Sample| {
+            let mut sc = SwingCoordinates {
+                n: 2,
+                theta: s.phi_unassisted_rad,
+                thetad: s.phid_unassisted_rad_s,
+                ..Default::default()
+            };
+            sc.qc = [
+                s.phi_thigh_rad - s.phi_unassisted_rad,
+                s.phi_shank_rad - s.phi_thigh_rad,
+            ];
+            sc.qcd = [
+                s.phid_thigh_rad_s - s.phid_unassisted_rad_s,
+                s.phid_shank_rad_s - s.phid_thigh_rad_s,
+            ];
+            let o = sw.output(&sc);
+            (o.y, o.yd)
+        };
+        let swing: Vec<&Sample> = r
+            .samples
+            .iter()
+            .filter(|s| s.phase == PhaseName::AS)
+            .collect();
+        assert!(swing.len() > 100);
+        let (y0, yd0) = out_at(swing[0]);
+        assert!(
+            y0[1].abs() > 0.05,
+            "knee output starts off the constraint: {y0:?}"
+        );
+        let mut worst: f64 = 0.0;
+        for s in &swing {
+            let (y, _) = out_at(s);
+            for i in 0..2 {
+                let exact = (y0[i] + (yd0[i] + y0[i] / eps) * s.t_s) * (-s.t_s / eps).exp();
+                worst = worst.max((y[i] - exact).abs());
+            }
+        }
+        assert!(
+            worst < 1e-8,
+            "largest deviation from the linear error dynamics {worst:e}"
+        );
+    }
+
+    #[test]
+    fn failures_are_typed_and_outputs_finite() {
+        let (dy, ctrl) = reference();
+        // not on the section
+        let r = Simulator::new(&dy, &ctrl, RunOptions::default()).run(&[0.0, 1.2, 1.0, 0.0]);
+        assert_eq!(r.failure.unwrap().kind, FailureKind::BadInitialState);
+        // with the physical checks on, the prototype's gait scuffs: its assisted foot dips
+        // below the ground early in the swing (research/biped-spike.md reports 1.5 cm)
+        let opts = RunOptions {
+            steps: 10,
+            sample_period_s: 0.005,
+            ..RunOptions::default()
+        };
+        let scuff = RunOptions {
+            steps: 10,
+            sample_period_s: 0.005,
+            contact_checks: true,
+            ..RunOptions::default()
+        };
+        let r = Simulator::new(&dy, &ctrl, scuff).run(&Coordination::REFERENCE_SECTION);
+        let f = r.failure.unwrap();
+        assert_eq!(f.kind, FailureKind::ToeScuff, "{f}");
+        assert_eq!(f.phase, PhaseName::AS);
+        // a hip pushed 300 % beyond nominal flexion: a typed failure, never a panic or NaN
+        let r = Simulator::new(
+            &dy,
+            &ctrl,
+            RunOptions {
+                hip_deviation_pct: 300.0,
+                ..opts
+            },
+        )
+        .run(&Coordination::REFERENCE_SECTION);
+        assert!(r.failure.is_some());
+        for s in &r.samples {
+            let v = serde_json::to_value(s).unwrap();
+            for (_, x) in v.as_object().unwrap() {
+                if let Some(f) = x.as_f64() {
+                    assert!(f.is_finite());
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn push_off_speeds_up_the_following_step() {
+        let (dy, ctrl) = reference();
+        let base = Simulator::new(&dy, &ctrl, RunOptions::prototype())
+            .run(&Coordination::REFERENCE_SECTION);
+        let pushed = Simulator::new(
+            &dy,
+            &ctrl,
+            RunOptions {
+                push_off_bw_s: 0.002,
+                ..RunOptions::prototype()
+            },
+        )
+        .run(&Coordination::REFERENCE_SECTION);
+        assert!(
+            base.failure.is_none() && pushed.failure.is_none(),
+            "{:?} {:?}",
+            base.failure,
+            pushed.failure
+        );
+        assert!((pushed.steps[0].push_off_ns - 0.002 * 80.0 * 9.81).abs() < 1e-9);
+        assert!(pushed.steps[1].speed_m_s > base.steps[1].speed_m_s);
+    }
+
+    #[test]
+    fn set_point_controller_tracks_the_nominal_swing() {
+        // nominal from the coordination gait sampled at 1 kHz; the set-point controller (held
+        // at 1 kHz) must reproduce the first step to within a few millimetres
+        let (dy, ctrl) = reference();
+        let opts = RunOptions {
+            sample_period_s: 0.001,
+            ..RunOptions::prototype()
+        };
+        let nominal_run = Simulator::new(&dy, &ctrl, opts).run(&Coordination::REFERENCE_SECTION);
+        let mk = |phase: PhaseName, assisted: bool| {
+            let s: Vec<&Sample> = nominal_run
+                .samples
+                .iter()
+                .filter(|s| s.phase == phase)
+                .collect();
+            let qc = |s: &Sample| {
+                if assisted {
+                    [
+                        s.phi_thigh_rad - s.phi_unassisted_rad,
+                        s.phi_shank_rad - s.phi_thigh_rad,
+                    ]
+                } else {
+                    [s.phi_unassisted_rad - s.phi_thigh_rad, 0.0]
+                }
+            };
+            let qcd = |s: &Sample| {
+                if assisted {
+                    [
+                        s.phid_thigh_rad_s - s.phid_unassisted_rad_s,
+                        s.phid_shank_rad_s - s.phid_thigh_rad_s,
+                    ]
+                } else {
+                    [s.phid_unassisted_rad_s - s.phid_thigh_rad_s, 0.0]
+                }
+            };
+            let mut n = NominalSwing::default();
+            for k in 1..s.len() - 1 {
+                let dt = s[k + 1].t_s - s[k - 1].t_s;
+                let (a, b) = (qcd(s[k + 1]), qcd(s[k - 1]));
+                n.q.push(qc(s[k]));
+                n.v.push(qcd(s[k]));
+                n.a.push([(a[0] - b[0]) / dt, (a[1] - b[1]) / dt]);
+            }
+            n
+        };
+        let sp = Controller::SetPoint(SetPoint {
+            assisted: mk(PhaseName::AS, true),
+            unassisted: mk(PhaseName::US, false),
+            gains: Gains::default(),
+            rate_hz: 1000.0,
+            torque_limit_nm: None,
+        });
+        let r =
+            Simulator::new(&dy, &sp, RunOptions::prototype()).run(&Coordination::REFERENCE_SECTION);
+        assert!(r.failure.is_none(), "{:?}", r.failure);
+        let (a, b) = (r.steps[0], nominal_run.steps[0]);
+        assert!(
+            (a.step_length_m - b.step_length_m).abs() < 0.005,
+            "{} vs {}",
+            a.step_length_m,
+            b.step_length_m
+        );
+        assert!(
+            (a.peak_u_hip_assisted_nm - b.peak_u_hip_assisted_nm).abs()
+                < 0.2 * b.peak_u_hip_assisted_nm
+        );
+    }
+
+    #[test]
+    fn rk4_order_on_the_thesis_model_swing() {
+        // smooth phase: 0.15 s of the controlled assisted swing from the reference AL state;
+        // reference DOPRI5 at tol 1e-13; the RK4 error must fall 16 ± 1 per halving
+        use crate::biped::impact::ds_to_as;
+        use crate::hybrid::{Domain, rk4_integrate};
+        let (dy, ctrl) = reference();
+        let s = Coordination::REFERENCE_SECTION;
+        let toes = Toes {
+            unassisted: 0.0,
+            assisted: s[0] - (1.0f64 - s[1] * s[1]).sqrt(),
+        };
+        let (qa, qda) = ds_to_as(&dy, &toes, &[s[0], s[1], 0.0, 0.0], &[s[2], s[3], 0.0, 0.0]);
+        let terms = dy.terms(Mode::AssistedSwing, &toes, &qa, &qda);
+        let dom = BipedDomain {
+            dy: &dy,
+            mode: Mode::AssistedSwing,
+            toes,
+            ctrl: &ctrl,
+            swing: ctrl.start_swing(&terms, &qa, &qda).unwrap(),
+            trailing_unassisted: true,
+            held: [0.0; 3],
+            held_error: None,
+            cache: Default::default(),
+            contact_checks: true,
+        };
+        let mut y0 = [0.0; NX];
+        y0[..NQ].copy_from_slice(&qa);
+        y0[NQ..2 * NQ].copy_from_slice(&qda);
+        let mut f = |t: f64, y: &[f64; NX], d: &mut [f64; NX]| dom.rhs(t, y, d);
+        let mut solver = Dopri5::new(Settings::with_tol(1e-13));
+        let exact = solver
+            .integrate(&mut f, 0.0, &y0, 0.15, &mut |_| {})
+            .unwrap();
+        let mut err = |n: usize| {
+            let y = rk4_integrate(&mut f, 0.0, &y0, 0.15, n);
+            (0..2 * NQ)
+                .map(|i| (y[i] - exact[i]).abs())
+                .fold(0.0, f64::max)
+        };
+        let (e1, e2, e3) = (err(60), err(120), err(240));
+        assert!((e1 / e2 - 16.0).abs() <= 1.0, "ratio {}", e1 / e2);
+        assert!((e2 / e3 - 16.0).abs() <= 1.0, "ratio {}", e2 / e3);
+    }
+
+    #[test]
+    fn a_failing_zero_order_hold_sample_is_a_typed_failure() {
+        // an empty nominal trajectory cannot give a set point: the held sample fails and the
+        // run ends with a typed failure at the first sample instead of swinging with u = 0
+        let dy = Dynamics::new(BipedParams::default());
+        let sp = Controller::SetPoint(SetPoint {
+            assisted: NominalSwing::default(),
+            unassisted: NominalSwing::default(),
+            gains: Gains::default(),
+            rate_hz: 1000.0,
+            torque_limit_nm: None,
+        });
+        let r =
+            Simulator::new(&dy, &sp, RunOptions::prototype()).run(&Coordination::REFERENCE_SECTION);
+        let f = r.failure.unwrap();
+        assert_eq!(f.kind, FailureKind::BadController);
+        assert_eq!(f.phase, PhaseName::AS);
+        assert_eq!(f.t_s, 0.0);
+    }
+
+    #[test]
+    fn runs_share_the_model_across_threads() {
+        // the model and controller are immutable and shared by reference; each run owns its
+        // workspace, so two runs in parallel give exactly the serial result
+        let (dy, ctrl) = reference();
+        let opts = RunOptions::prototype();
+        let serial = Simulator::new(&dy, &ctrl, opts).run(&Coordination::REFERENCE_SECTION);
+        let (a, b) = std::thread::scope(|sc| {
+            let h1 =
+                sc.spawn(|| Simulator::new(&dy, &ctrl, opts).run(&Coordination::REFERENCE_SECTION));
+            let h2 =
+                sc.spawn(|| Simulator::new(&dy, &ctrl, opts).run(&Coordination::REFERENCE_SECTION));
+            (h1.join().unwrap(), h2.join().unwrap())
+        });
+        assert_eq!(a.sections, serial.sections);
+        assert_eq!(b.sections, serial.sections);
+    }
+}
