@@ -44,7 +44,16 @@ fn filter_csv_1e6_rows(b: divan::Bencher) {
     let out = input.with_file_name("out.csv");
     b.bench(|| {
         let st = Command::new(bin())
-            .args(["filter", input.to_str().unwrap(), "--rate", "1000", "--cutoff", "6", "--out", out.to_str().unwrap()])
+            .args([
+                "filter",
+                input.to_str().unwrap(),
+                "--rate",
+                "1000",
+                "--cutoff",
+                "6",
+                "--out",
+                out.to_str().unwrap(),
+            ])
             .status()
             .unwrap();
         assert!(st.success());
@@ -57,7 +66,12 @@ fn process_one_session(b: divan::Bencher) {
     let out = tempfile::tempdir().unwrap();
     b.bench(|| {
         let st = Command::new(bin())
-            .args(["process", session.to_str().unwrap(), "--out", out.path().to_str().unwrap()])
+            .args([
+                "process",
+                session.to_str().unwrap(),
+                "--out",
+                out.path().to_str().unwrap(),
+            ])
             .stdout(std::process::Stdio::null())
             .status()
             .unwrap();

@@ -9,6 +9,8 @@
 mod atomic;
 mod batch;
 mod commands;
+mod figures;
+mod report;
 mod tables;
 
 use clap::{Parser, Subcommand};

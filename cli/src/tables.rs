@@ -53,12 +53,17 @@ impl Table {
     pub fn write(&self, dir: &Path, stem: &str) -> Result<(), String> {
         let mut df = self.frame().map_err(|e| format!("table {stem}: {e}"))?;
         let mut csv = Vec::new();
-        CsvWriter::new(&mut csv).finish(&mut df).map_err(|e| format!("table {stem}: {e}"))?;
+        CsvWriter::new(&mut csv)
+            .finish(&mut df)
+            .map_err(|e| format!("table {stem}: {e}"))?;
         let mut parquet = Vec::new();
-        ParquetWriter::new(&mut parquet).finish(&mut df).map_err(|e| format!("table {stem}: {e}"))?;
+        ParquetWriter::new(&mut parquet)
+            .finish(&mut df)
+            .map_err(|e| format!("table {stem}: {e}"))?;
         for (ext, bytes) in [("csv", csv), ("parquet", parquet)] {
             let path = dir.join(format!("{stem}.{ext}"));
-            atomic::write_file(&path, &bytes).map_err(|e| format!("cannot write {}: {e}", path.display()))?;
+            atomic::write_file(&path, &bytes)
+                .map_err(|e| format!("cannot write {}: {e}", path.display()))?;
         }
         Ok(())
     }

@@ -4,13 +4,27 @@
 
 use std::process::Command;
 
-const COMMANDS: [&str; 11] =
-    ["run", "process", "inspect", "convert", "filter", "simulate", "gait", "scenario", "fit", "export", "sample-data"];
+const COMMANDS: [&str; 11] = [
+    "run",
+    "process",
+    "inspect",
+    "convert",
+    "filter",
+    "simulate",
+    "gait",
+    "scenario",
+    "fit",
+    "export",
+    "sample-data",
+];
 
 #[test]
 fn every_subcommand_has_help() {
     for c in COMMANDS {
-        let out = Command::new(env!("CARGO_BIN_EXE_gaitlab")).args([c, "--help"]).output().unwrap();
+        let out = Command::new(env!("CARGO_BIN_EXE_gaitlab"))
+            .args([c, "--help"])
+            .output()
+            .unwrap();
         assert!(out.status.success(), "{c} --help failed");
         let text = String::from_utf8_lossy(&out.stdout);
         assert!(text.contains("Usage: gaitlab"), "{c} --help: {text}");
@@ -20,18 +34,33 @@ fn every_subcommand_has_help() {
 #[test]
 fn unbuilt_commands_say_so_and_exit_3() {
     for c in ["simulate", "gait", "scenario", "fit", "export"] {
-        let out = Command::new(env!("CARGO_BIN_EXE_gaitlab")).args([c, "x"]).output().unwrap();
+        let out = Command::new(env!("CARGO_BIN_EXE_gaitlab"))
+            .args([c, "x"])
+            .output()
+            .unwrap();
         assert_eq!(out.status.code(), Some(3), "{c}");
         let err = String::from_utf8_lossy(&out.stderr);
-        assert!(err.contains("not available in this build") && err.contains("nothing was done"), "{c}: {err}");
-        assert!(out.stdout.is_empty(), "{c} printed results it does not have");
+        assert!(
+            err.contains("not available in this build") && err.contains("nothing was done"),
+            "{c}: {err}"
+        );
+        assert!(
+            out.stdout.is_empty(),
+            "{c} printed results it does not have"
+        );
     }
 }
 
 #[test]
 fn usage_errors_exit_nonzero() {
-    let out = Command::new(env!("CARGO_BIN_EXE_gaitlab")).arg("frobnicate").output().unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_gaitlab"))
+        .arg("frobnicate")
+        .output()
+        .unwrap();
     assert_eq!(out.status.code(), Some(2), "clap's usage-error code");
-    let out = Command::new(env!("CARGO_BIN_EXE_gaitlab")).args(["run"]).output().unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_gaitlab"))
+        .args(["run"])
+        .output()
+        .unwrap();
     assert!(!out.status.success());
 }

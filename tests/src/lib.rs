@@ -6,7 +6,10 @@ use std::process::{Command, Output};
 
 /// The repository root.
 pub fn repo_root() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).parent().expect("tests/ sits in the repo root").to_path_buf()
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .parent()
+        .expect("tests/ sits in the repo root")
+        .to_path_buf()
 }
 
 /// The bundled sample sessions folder.
@@ -19,7 +22,10 @@ pub fn sample_data() -> PathBuf {
 pub fn gaitlab_bin() -> PathBuf {
     let exe = std::env::current_exe().expect("test executable path");
     // target/<profile>/deps/<test-exe> → target/<profile>/gaitlab
-    let profile_dir = exe.parent().and_then(Path::parent).expect("target/<profile>/deps");
+    let profile_dir = exe
+        .parent()
+        .and_then(Path::parent)
+        .expect("target/<profile>/deps");
     let bin = profile_dir.join(format!("gaitlab{}", std::env::consts::EXE_SUFFIX));
     assert!(
         bin.is_file(),
@@ -31,5 +37,8 @@ pub fn gaitlab_bin() -> PathBuf {
 
 /// Runs `gaitlab ARGS…` and returns its output.
 pub fn gaitlab(args: &[&str]) -> Output {
-    Command::new(gaitlab_bin()).args(args).output().expect("gaitlab runs")
+    Command::new(gaitlab_bin())
+        .args(args)
+        .output()
+        .expect("gaitlab runs")
 }

@@ -15,7 +15,10 @@ fn files(root: &Path) -> BTreeMap<PathBuf, Vec<u8>> {
             if p.is_dir() {
                 stack.push(p);
             } else {
-                out.insert(p.strip_prefix(root).unwrap().to_path_buf(), fs::read(&p).unwrap());
+                out.insert(
+                    p.strip_prefix(root).unwrap().to_path_buf(),
+                    fs::read(&p).unwrap(),
+                );
             }
         }
     }
@@ -34,11 +37,21 @@ fn sample_data_command_regenerates_the_committed_sessions_byte_for_byte() {
     // Every generated file is committed, byte-identical; the only committed files not generated
     // are the real OpenSim session's.
     for (p, bytes) in &generated {
-        let c = committed.get(p).unwrap_or_else(|| panic!("{} is generated but not committed", p.display()));
-        assert!(c == bytes, "{} differs from the committed file", p.display());
+        let c = committed
+            .get(p)
+            .unwrap_or_else(|| panic!("{} is generated but not committed", p.display()));
+        assert!(
+            c == bytes,
+            "{} differs from the committed file",
+            p.display()
+        );
     }
     for p in committed.keys() {
-        assert!(generated.contains_key(p) || p.starts_with("opensim_subject01"), "{} is committed but not generated", p.display());
+        assert!(
+            generated.contains_key(p) || p.starts_with("opensim_subject01"),
+            "{} is committed but not generated",
+            p.display()
+        );
     }
 }
 
@@ -53,6 +66,9 @@ fn every_bundled_session_loads() {
 
 #[test]
 fn committed_sample_data_stays_under_25_mb() {
-    let total: usize = files(&sample_data().join("sessions")).values().map(Vec::len).sum();
+    let total: usize = files(&sample_data().join("sessions"))
+        .values()
+        .map(Vec::len)
+        .sum();
     assert!(total < 25 * 1024 * 1024, "{total} bytes");
 }

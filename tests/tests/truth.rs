@@ -34,29 +34,62 @@ fn every_synthetic_session_matches_its_truth() {
     let out = tempfile::tempdir().unwrap();
     let mut checked = 0;
     let mut failures = Vec::new();
-    let mut ids: Vec<_> = fs::read_dir(&sessions).unwrap().map(|e| e.unwrap().path()).filter(|p| p.join("truth.json").is_file()).collect();
+    let mut ids: Vec<_> = fs::read_dir(&sessions)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.join("truth.json").is_file())
+        .collect();
     ids.sort();
-    assert!(ids.len() >= 3, "expected ≥ 3 synthetic sessions with truth.json");
+    assert!(
+        ids.len() >= 3,
+        "expected ≥ 3 synthetic sessions with truth.json"
+    );
     for dir in ids {
-        let o = gaitlab(&["process", dir.to_str().unwrap(), "--out", out.path().to_str().unwrap()]);
-        assert!(o.status.success(), "{}: {}", dir.display(), String::from_utf8_lossy(&o.stderr));
-        let truth: Value = serde_json::from_slice(&fs::read(dir.join("truth.json")).unwrap()).unwrap();
+        let o = gaitlab(&[
+            "process",
+            dir.to_str().unwrap(),
+            "--out",
+            out.path().to_str().unwrap(),
+        ]);
+        assert!(
+            o.status.success(),
+            "{}: {}",
+            dir.display(),
+            String::from_utf8_lossy(&o.stderr)
+        );
+        let truth: Value =
+            serde_json::from_slice(&fs::read(dir.join("truth.json")).unwrap()).unwrap();
         let id = truth["id"].as_str().unwrap();
-        let got: Value = serde_json::from_slice(&fs::read(out.path().join(id).join("summary.json")).unwrap()).unwrap();
+        let got: Value =
+            serde_json::from_slice(&fs::read(out.path().join(id).join("summary.json")).unwrap())
+                .unwrap();
         for tt in truth["trials"].as_array().unwrap() {
             let name = tt["name"].as_str().unwrap();
-            let gt = got["trials"].as_array().unwrap().iter().find(|t| t["name"] == name).unwrap_or_else(|| panic!("{id}/{name} not analysed"));
-            let (sg, sw) = (gt["speed_m_s"].as_f64().unwrap(), tt["speed_m_s"].as_f64().unwrap());
+            let gt = got["trials"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .find(|t| t["name"] == name)
+                .unwrap_or_else(|| panic!("{id}/{name} not analysed"));
+            let (sg, sw) = (
+                gt["speed_m_s"].as_f64().unwrap(),
+                tt["speed_m_s"].as_f64().unwrap(),
+            );
             if !ok(sg, sw, &Tol::Rel(0.02)) {
                 failures.push(format!("{id}/{name} speed_m_s: {sg} vs truth {sw}"));
             }
             for (field, tol) in &CHECKS {
                 for side in ["left", "right"] {
-                    let want = tt[field][side].as_f64().unwrap_or_else(|| panic!("truth {id}/{name} {field}.{side}"));
+                    let want = tt[field][side]
+                        .as_f64()
+                        .unwrap_or_else(|| panic!("truth {id}/{name} {field}.{side}"));
                     match gt[field][side].as_f64() {
                         Some(g) if ok(g, want, tol) => checked += 1,
-                        Some(g) => failures.push(format!("{id}/{name} {field}.{side}: {g} vs truth {want}")),
-                        None => failures.push(format!("{id}/{name} {field}.{side}: missing (truth {want})")),
+                        Some(g) => failures
+                            .push(format!("{id}/{name} {field}.{side}: {g} vs truth {want}")),
+                        None => failures.push(format!(
+                            "{id}/{name} {field}.{side}: missing (truth {want})"
+                        )),
                     }
                 }
             }
@@ -70,5 +103,11 @@ fn every_synthetic_session_matches_its_truth() {
             }
         }
     }
-    assert!(failures.is_empty(), "{} of {} checks failed:\n{}", failures.len(), checked + failures.len(), failures.join("\n"));
+    assert!(
+        failures.is_empty(),
+        "{} of {} checks failed:\n{}",
+        failures.len(),
+        checked + failures.len(),
+        failures.join("\n")
+    );
 }

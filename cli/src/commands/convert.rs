@@ -33,19 +33,35 @@ pub struct ConvertArgs {
 }
 
 fn axes(a: Option<&str>) -> Result<AxisMap, Failure> {
-    let Some(a) = a else { return Ok(AxisMap::IDENTITY) };
+    let Some(a) = a else {
+        return Ok(AxisMap::IDENTITY);
+    };
     let a: Vec<&str> = a.split(',').collect();
     if a.len() != 3 {
-        return Err(Failure::Input(format!("--axes: expected three signed axes X,Y,Z such as +X,+Z,-Y, found {}", a.len())));
+        return Err(Failure::Input(format!(
+            "--axes: expected three signed axes X,Y,Z such as +X,+Z,-Y, found {}",
+            a.len()
+        )));
     }
-    let p = |s: &&str| s.parse::<SignedAxis>().map_err(|e| Failure::Input(format!("--axes: {e}")));
-    let m = AxisMap { x: p(&a[0])?, y: p(&a[1])?, z: p(&a[2])? };
-    m.validate().map_err(|e| Failure::Input(format!("--axes: {e}")))?;
+    let p = |s: &&str| {
+        s.parse::<SignedAxis>()
+            .map_err(|e| Failure::Input(format!("--axes: {e}")))
+    };
+    let m = AxisMap {
+        x: p(&a[0])?,
+        y: p(&a[1])?,
+        z: p(&a[2])?,
+    };
+    m.validate()
+        .map_err(|e| Failure::Input(format!("--axes: {e}")))?;
     Ok(m)
 }
 
 fn stem(path: &Path) -> String {
-    let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
     let lower = name.to_ascii_lowercase();
     for ext in [".csv.gz", ".c3d", ".mcap", ".trc", ".mot", ".sto", ".csv"] {
         if lower.ends_with(ext) {
@@ -60,7 +76,8 @@ fn stem(path: &Path) -> String {
 pub fn plate_streams(trial: &Trial, threshold_n: f64) -> Result<Vec<WrenchStream>, String> {
     let mut out = Vec::new();
     for (i, p) in trial.plates.iter().enumerate() {
-        let frame = PlateFrame::of(p).ok_or_else(|| format!("plate {} ({}) has degenerate corners", i + 1, p.label))?;
+        let frame = PlateFrame::of(p)
+            .ok_or_else(|| format!("plate {} ({}) has degenerate corners", i + 1, p.label))?;
         let normal = frame.to_lab([0.0, 0.0, 1.0]);
         if normal[1].abs() < 0.99 {
             return Err(format!(
@@ -69,14 +86,33 @@ pub fn plate_streams(trial: &Trial, threshold_n: f64) -> Result<Vec<WrenchStream
                 i + 1
             ));
         }
-        let w = lab_wrench(p, threshold_n).ok_or_else(|| format!("plate {}: degenerate corners", i + 1))?;
+        let w = lab_wrench(p, threshold_n)
+            .ok_or_else(|| format!("plate {}: degenerate corners", i + 1))?;
         out.push(WrenchStream {
             label: format!("{}", i + 1),
             side: None,
             time: p.time,
             grf_n: w.iter().map(|x| x.grf_n).collect(),
-            cop_m: w.iter().map(|x| if x.cop_m[0].is_finite() { x.cop_m } else { [0.0; 3] }).collect(),
-            free_moment_nm: w.iter().map(|x| if x.free_moment_nm.is_finite() { x.free_moment_nm } else { 0.0 }).collect(),
+            cop_m: w
+                .iter()
+                .map(|x| {
+                    if x.cop_m[0].is_finite() {
+                        x.cop_m
+                    } else {
+                        [0.0; 3]
+                    }
+                })
+                .collect(),
+            free_moment_nm: w
+                .iter()
+                .map(|x| {
+                    if x.free_moment_nm.is_finite() {
+                        x.free_moment_nm
+                    } else {
+                        0.0
+                    }
+                })
+                .collect(),
         });
     }
     Ok(out)
@@ -86,38 +122,64 @@ pub fn run(a: &ConvertArgs) -> Result<Outcome, Failure> {
     let map = axes(a.axes.as_deref())?;
     let bad = |e: String| Failure::Input(e);
     let trial = match FileRole::of(&a.file) {
-        Some(FileRole::C3d) => gaitlab_ingest::c3d::read(&a.file, &map).map_err(|e| bad(e.to_string()))?,
-        Some(FileRole::Mcap) => gaitlab_ingest::mcap_io::read(&a.file).map_err(|e| bad(e.to_string()))?,
-        Some(FileRole::Trc) => Trial { markers: Some(gaitlab_ingest::text::trc::read(&a.file, &map).map_err(|e| bad(e.to_string()))?), ..Trial::default() },
-        Some(FileRole::Mot) => Trial { wrenches: gaitlab_ingest::text::mot::read(&a.file, &map).map_err(|e| bad(e.to_string()))?, ..Trial::default() },
+        Some(FileRole::C3d) => {
+            gaitlab_ingest::c3d::read(&a.file, &map).map_err(|e| bad(e.to_string()))?
+        }
+        Some(FileRole::Mcap) => {
+            gaitlab_ingest::mcap_io::read(&a.file).map_err(|e| bad(e.to_string()))?
+        }
+        Some(FileRole::Trc) => Trial {
+            markers: Some(
+                gaitlab_ingest::text::trc::read(&a.file, &map).map_err(|e| bad(e.to_string()))?,
+            ),
+            ..Trial::default()
+        },
+        Some(FileRole::Mot) => Trial {
+            wrenches: gaitlab_ingest::text::mot::read(&a.file, &map)
+                .map_err(|e| bad(e.to_string()))?,
+            ..Trial::default()
+        },
         Some(FileRole::ForceCsv) => {
             return Err(bad(format!(
                 "{}: a force CSV carries no plate geometry; convert the session's trial through its session.toml instead",
                 a.file.display()
             )));
         }
-        None => return Err(bad(format!("{}: unknown format; expected .c3d, .mcap, .trc, .mot or .sto", a.file.display()))),
+        None => {
+            return Err(bad(format!(
+                "{}: unknown format; expected .c3d, .mcap, .trc, .mot or .sto",
+                a.file.display()
+            )));
+        }
     };
-    let mut streams = plate_streams(&trial, a.threshold_n).map_err(|e| bad(format!("{}: {e}", a.file.display())))?;
+    let mut streams = plate_streams(&trial, a.threshold_n)
+        .map_err(|e| bad(format!("{}: {e}", a.file.display())))?;
     streams.extend(trial.wrenches.iter().cloned());
     let stem = stem(&a.file);
     let mut written = Vec::new();
     if let Some(m) = &trial.markers {
         let mut buf = Vec::new();
-        gaitlab_ingest::text::trc::write(m, &AxisMap::IDENTITY, &mut buf).map_err(|e| bad(format!("TRC: {e}")))?;
+        gaitlab_ingest::text::trc::write(m, &AxisMap::IDENTITY, &mut buf)
+            .map_err(|e| bad(format!("TRC: {e}")))?;
         let p = a.out.join(format!("{stem}.trc"));
-        atomic::write_file(&p, &buf).map_err(|e| bad(format!("cannot write {}: {e}", p.display())))?;
+        atomic::write_file(&p, &buf)
+            .map_err(|e| bad(format!("cannot write {}: {e}", p.display())))?;
         written.push(p);
     }
     if !streams.is_empty() {
         let mut buf = Vec::new();
-        gaitlab_ingest::text::mot::write(&streams, &AxisMap::IDENTITY, &mut buf).map_err(|e| bad(format!("MOT: {e}")))?;
+        gaitlab_ingest::text::mot::write(&streams, &AxisMap::IDENTITY, &mut buf)
+            .map_err(|e| bad(format!("MOT: {e}")))?;
         let p = a.out.join(format!("{stem}.mot"));
-        atomic::write_file(&p, &buf).map_err(|e| bad(format!("cannot write {}: {e}", p.display())))?;
+        atomic::write_file(&p, &buf)
+            .map_err(|e| bad(format!("cannot write {}: {e}", p.display())))?;
         written.push(p);
     }
     if written.is_empty() {
-        return Err(bad(format!("{}: no markers and no force plates to convert", a.file.display())));
+        return Err(bad(format!(
+            "{}: no markers and no force plates to convert",
+            a.file.display()
+        )));
     }
     for p in written {
         println!("wrote {}", p.display());

@@ -8,7 +8,8 @@
 use super::{Failure, Outcome};
 use crate::atomic;
 use gaitlab_analysis::filter::{
-    FilterKind, FilterSettings, butter, corrected_cutoff_hz, filtfilt, sosfiltfilt, zero_lag_lowpass,
+    FilterKind, FilterSettings, butter, corrected_cutoff_hz, filtfilt, sosfiltfilt,
+    zero_lag_lowpass,
 };
 use std::path::PathBuf;
 
@@ -52,16 +53,25 @@ pub fn run(a: &FilterArgs) -> Result<Outcome, Failure> {
     let input = a.input.display().to_string();
     let bad = |m: String| Failure::Input(m);
     if std::path::absolute(&a.out).ok() == std::path::absolute(&a.input).ok() {
-        return Err(bad(format!("--out {} is the input file; gaitlab never changes an input file", a.out.display())));
+        return Err(bad(format!(
+            "--out {} is the input file; gaitlab never changes an input file",
+            a.out.display()
+        )));
     }
     let cutoff: gaitlab_analysis::filter::Cutoff = match (a.kind, a.cutoff.as_slice()) {
         (Kind::Band, [lo, hi]) => (*lo, *hi).into(),
         (Kind::Band, _) => return Err(bad("--type band needs --cutoff LOW,HIGH".into())),
         (_, [fc]) => (*fc).into(),
-        _ => return Err(bad("--cutoff takes one frequency (two only with --type band)".into())),
+        _ => {
+            return Err(bad(
+                "--cutoff takes one frequency (two only with --type band)".into(),
+            ));
+        }
     };
     if a.correct_cutoff && a.kind != Kind::Low {
-        return Err(bad("--correct-cutoff applies to low-pass filters only".into()));
+        return Err(bad(
+            "--correct-cutoff applies to low-pass filters only".into()
+        ));
     }
     let kind = match a.kind {
         Kind::Low => FilterKind::Lowpass,
@@ -70,19 +80,29 @@ pub fn run(a: &FilterArgs) -> Result<Outcome, Failure> {
     };
     let design_cutoff = match (a.correct_cutoff, cutoff) {
         (true, gaitlab_analysis::filter::Cutoff::Single(fc)) => {
-            corrected_cutoff_hz(fc, a.rate, a.order).map_err(|e| bad(e.to_string()))?.into()
+            corrected_cutoff_hz(fc, a.rate, a.order)
+                .map_err(|e| bad(e.to_string()))?
+                .into()
         }
         _ => cutoff,
     };
-    let design = butter(a.order, design_cutoff, kind, a.rate).map_err(|e| bad(format!("filter design: {e}")))?;
+    let design = butter(a.order, design_cutoff, kind, a.rate)
+        .map_err(|e| bad(format!("filter design: {e}")))?;
 
     let mut rdr = csv::ReaderBuilder::new()
         .has_headers(true)
         .from_path(&a.input)
         .map_err(|e| bad(format!("{input}: cannot read: {e}")))?;
-    let headers: Vec<String> = rdr.headers().map_err(|e| bad(format!("{input}: line 1: {e}")))?.iter().map(str::to_string).collect();
+    let headers: Vec<String> = rdr
+        .headers()
+        .map_err(|e| bad(format!("{input}: line 1: {e}")))?
+        .iter()
+        .map(str::to_string)
+        .collect();
     if headers.len() < 2 {
-        return Err(bad(format!("{input}: line 1: expected a time column and at least one data column")));
+        return Err(bad(format!(
+            "{input}: line 1: expected a time column and at least one data column"
+        )));
     }
     let selected: Vec<usize> = if a.columns.is_empty() {
         (1..headers.len()).collect()
@@ -90,9 +110,16 @@ pub fn run(a: &FilterArgs) -> Result<Outcome, Failure> {
         a.columns
             .iter()
             .map(|c| {
-                headers.iter().position(|h| h.trim() == c.trim()).filter(|&i| i > 0).ok_or_else(|| {
-                    bad(format!("{input}: line 1: no data column \"{c}\" (columns: {})", headers[1..].join(", ")))
-                })
+                headers
+                    .iter()
+                    .position(|h| h.trim() == c.trim())
+                    .filter(|&i| i > 0)
+                    .ok_or_else(|| {
+                        bad(format!(
+                            "{input}: line 1: no data column \"{c}\" (columns: {})",
+                            headers[1..].join(", ")
+                        ))
+                    })
             })
             .collect::<Result<_, _>>()?
     };
@@ -102,14 +129,23 @@ pub fn run(a: &FilterArgs) -> Result<Outcome, Failure> {
         let line = row + 2;
         let rec = rec.map_err(|e| bad(format!("{input}: line {line}: {e}")))?;
         if rec.len() != headers.len() {
-            return Err(bad(format!("{input}: line {line}: expected {} fields, found {}", headers.len(), rec.len())));
+            return Err(bad(format!(
+                "{input}: line {line}: expected {} fields, found {}",
+                headers.len(),
+                rec.len()
+            )));
         }
         for &c in &selected {
             let f = rec[c].trim();
             let v = if f.is_empty() || f.eq_ignore_ascii_case("nan") {
                 f64::NAN
             } else {
-                f.parse::<f64>().map_err(|_| bad(format!("{input}: line {line}: column \"{}\": expected a number, found \"{f}\"", headers[c])))?
+                f.parse::<f64>().map_err(|_| {
+                    bad(format!(
+                        "{input}: line {line}: column \"{}\": expected a number, found \"{f}\"",
+                        headers[c]
+                    ))
+                })?
             };
             data[c].push(v);
         }
@@ -119,24 +155,45 @@ pub fn run(a: &FilterArgs) -> Result<Outcome, Failure> {
         let x = &data[c];
         let filtered = if x.iter().any(|v| v.is_nan()) {
             if a.kind != Kind::Low {
-                return Err(bad(format!("{input}: column \"{}\" has gaps; only low-pass filtering handles gaps", headers[c])));
+                return Err(bad(format!(
+                    "{input}: column \"{}\" has gaps; only low-pass filtering handles gaps",
+                    headers[c]
+                )));
             }
-            let settings = FilterSettings { order_per_pass: a.order, cutoff_correction: a.correct_cutoff, ..FilterSettings::default() };
-            let gaitlab_analysis::filter::Cutoff::Single(fc) = cutoff else {
-                return Err(bad(format!("{input}: column \"{}\" has gaps; a band-pass cannot bridge them", headers[c])));
+            let settings = FilterSettings {
+                order_per_pass: a.order,
+                cutoff_correction: a.correct_cutoff,
+                ..FilterSettings::default()
             };
-            let r = zero_lag_lowpass(x, a.rate, fc, settings).map_err(|e| bad(format!("{input}: column \"{}\": {e}", headers[c])))?;
+            let gaitlab_analysis::filter::Cutoff::Single(fc) = cutoff else {
+                return Err(bad(format!(
+                    "{input}: column \"{}\" has gaps; a band-pass cannot bridge them",
+                    headers[c]
+                )));
+            };
+            let r = zero_lag_lowpass(x, a.rate, fc, settings)
+                .map_err(|e| bad(format!("{input}: column \"{}\": {e}", headers[c])))?;
             if !r.short_runs.is_empty() {
-                eprintln!("{input}: column \"{}\": {} run(s) between gaps too short to filter are left empty", headers[c], r.short_runs.len());
+                eprintln!(
+                    "{input}: column \"{}\": {} run(s) between gaps too short to filter are left empty",
+                    headers[c],
+                    r.short_runs.len()
+                );
             }
             r.values
         } else if a.sos {
-            sosfiltfilt(design.sos(), x).map_err(|e| bad(format!("{input}: column \"{}\": {e}", headers[c])))?
+            sosfiltfilt(design.sos(), x)
+                .map_err(|e| bad(format!("{input}: column \"{}\": {e}", headers[c])))?
         } else {
-            filtfilt(design.ba(), x).map_err(|e| bad(format!("{input}: column \"{}\": {e}", headers[c])))?
+            filtfilt(design.ba(), x)
+                .map_err(|e| bad(format!("{input}: column \"{}\": {e}", headers[c])))?
         };
         for (row, v) in filtered.iter().enumerate() {
-            text[row][c] = if v.is_finite() { format!("{v}") } else { String::new() };
+            text[row][c] = if v.is_finite() {
+                format!("{v}")
+            } else {
+                String::new()
+            };
         }
     }
     let mut w = csv::Writer::from_writer(Vec::new());
@@ -145,6 +202,7 @@ pub fn run(a: &FilterArgs) -> Result<Outcome, Failure> {
         w.write_record(r).map_err(|e| bad(e.to_string()))?;
     }
     let bytes = w.into_inner().map_err(|e| bad(e.to_string()))?;
-    atomic::write_file(&a.out, &bytes).map_err(|e| bad(format!("cannot write {}: {e}", a.out.display())))?;
+    atomic::write_file(&a.out, &bytes)
+        .map_err(|e| bad(format!("cannot write {}: {e}", a.out.display())))?;
     Ok(Outcome::AllOk)
 }

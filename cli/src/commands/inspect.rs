@@ -117,13 +117,24 @@ fn mean_peak(v: impl Iterator<Item = f64>) -> (f64, f64) {
 /// there (the reader rejects a listed plate with missing columns).
 fn read_force_csv(path: &Path) -> Result<Trial, String> {
     let square = PlateGeometry {
-        corners_m: [[0.25, 0.25, 0.0], [-0.25, 0.25, 0.0], [-0.25, -0.25, 0.0], [0.25, -0.25, 0.0]],
+        corners_m: [
+            [0.25, 0.25, 0.0],
+            [-0.25, 0.25, 0.0],
+            [-0.25, -0.25, 0.0],
+            [0.25, -0.25, 0.0],
+        ],
         origin_m: [0.0; 3],
     };
     let mut first_err = None;
     for n in (1..=8).rev() {
-        match gaitlab_ingest::text::forcecsv::read(path, &vec![square; n], None, &AxisMap::IDENTITY) {
-            Ok(plates) => return Ok(Trial { plates, ..Trial::default() }),
+        match gaitlab_ingest::text::forcecsv::read(path, &vec![square; n], None, &AxisMap::IDENTITY)
+        {
+            Ok(plates) => {
+                return Ok(Trial {
+                    plates,
+                    ..Trial::default()
+                });
+            }
             Err(e) => {
                 first_err.get_or_insert(e.to_string());
             }
@@ -135,7 +146,10 @@ fn read_force_csv(path: &Path) -> Result<Trial, String> {
 pub fn inspect(path: &Path) -> Result<Inspection, String> {
     let id = AxisMap::IDENTITY;
     let role = FileRole::of(path).ok_or_else(|| {
-        format!("{}: unknown format; expected .c3d, .trc, .csv, .csv.gz, .mot, .sto or .mcap", path.display())
+        format!(
+            "{}: unknown format; expected .c3d, .trc, .csv, .csv.gz, .mot, .sto or .mcap",
+            path.display()
+        )
     })?;
     let mut notes = Vec::new();
     let mut mcap_channels = Vec::new();
@@ -147,22 +161,40 @@ pub fn inspect(path: &Path) -> Result<Inspection, String> {
                 info.processor,
                 if info.float_data { "float" } else { "integer" },
                 info.point_units,
-                if info.manufacturer.is_empty() { String::new() } else { format!(", written by {}", info.manufacturer) }
+                if info.manufacturer.is_empty() {
+                    String::new()
+                } else {
+                    format!(", written by {}", info.manufacturer)
+                }
             ));
-            ("c3d", gaitlab_ingest::c3d::read(path, &id).map_err(|e| e.to_string())?)
+            (
+                "c3d",
+                gaitlab_ingest::c3d::read(path, &id).map_err(|e| e.to_string())?,
+            )
         }
-        FileRole::Trc => {
-            ("trc", Trial { markers: Some(gaitlab_ingest::text::trc::read(path, &id).map_err(|e| e.to_string())?), ..Trial::default() })
-        }
-        FileRole::Mot => {
-            ("mot", Trial { wrenches: gaitlab_ingest::text::mot::read(path, &id).map_err(|e| e.to_string())?, ..Trial::default() })
-        }
+        FileRole::Trc => (
+            "trc",
+            Trial {
+                markers: Some(
+                    gaitlab_ingest::text::trc::read(path, &id).map_err(|e| e.to_string())?,
+                ),
+                ..Trial::default()
+            },
+        ),
+        FileRole::Mot => (
+            "mot",
+            Trial {
+                wrenches: gaitlab_ingest::text::mot::read(path, &id).map_err(|e| e.to_string())?,
+                ..Trial::default()
+            },
+        ),
         FileRole::ForceCsv => {
             notes.push("force CSVs carry no plate geometry: corners and origin shown are placeholders (session.toml gives them)".into());
             ("force-csv", read_force_csv(path)?)
         }
         FileRole::Mcap => {
-            let channels = gaitlab_ingest::mcap_io::list_channels(path).map_err(|e| e.to_string())?;
+            let channels =
+                gaitlab_ingest::mcap_io::list_channels(path).map_err(|e| e.to_string())?;
             mcap_channels = channels
                 .into_iter()
                 .map(|c| McapChannel {
@@ -176,7 +208,9 @@ pub fn inspect(path: &Path) -> Result<Inspection, String> {
             match gaitlab_ingest::mcap_io::read(path) {
                 Ok(t) => ("mcap", t),
                 Err(e) => {
-                    notes.push(format!("not a gaitlab trial MCAP, channels listed only: {e}"));
+                    notes.push(format!(
+                        "not a gaitlab trial MCAP, channels listed only: {e}"
+                    ));
                     ("mcap", Trial::default())
                 }
             }
@@ -188,7 +222,12 @@ pub fn inspect(path: &Path) -> Result<Inspection, String> {
         first_time_s: m.time.first_time_s,
         duration_s: m.frames().saturating_sub(1) as f64 / m.time.rate_hz,
         labels: m.labels.clone(),
-        gap_samples: m.positions_m.iter().flatten().filter(|p| p.iter().any(|x| x.is_nan())).count(),
+        gap_samples: m
+            .positions_m
+            .iter()
+            .flatten()
+            .filter(|p| p.iter().any(|x| x.is_nan()))
+            .count(),
     });
     let plates = trial
         .plates
@@ -239,12 +278,21 @@ pub fn inspect(path: &Path) -> Result<Inspection, String> {
         analogs: trial
             .analogs
             .iter()
-            .map(|a| AnalogInfo { label: a.label.clone(), unit: a.unit.clone(), rate_hz: a.time.rate_hz, samples: a.values.len() })
+            .map(|a| AnalogInfo {
+                label: a.label.clone(),
+                unit: a.unit.clone(),
+                rate_hz: a.time.rate_hz,
+                samples: a.values.len(),
+            })
             .collect(),
         events: trial
             .events
             .iter()
-            .map(|e| EventInfo { label: e.label.clone(), side: e.side.map(|s| s.to_string()), time_s: e.time_s })
+            .map(|e| EventInfo {
+                label: e.label.clone(),
+                side: e.side.map(|s| s.to_string()),
+                time_s: e.time_s,
+            })
             .collect(),
         mcap_channels,
         notes,
@@ -271,9 +319,18 @@ fn print_text(i: &Inspection) {
     for p in &i.plates {
         println!(
             "  plate {}: {}, {} Hz, {} samples ({:.3} s); vertical force mean {:.1} N, peak {:.1} N",
-            p.label, p.plate_type, p.rate_hz, p.samples, p.duration_s, p.mean_vertical_n, p.peak_vertical_n
+            p.label,
+            p.plate_type,
+            p.rate_hz,
+            p.samples,
+            p.duration_s,
+            p.mean_vertical_n,
+            p.peak_vertical_n
         );
-        println!("    corners (m) {:?}, origin (m) {:?}", p.corners_m, p.origin_m);
+        println!(
+            "    corners (m) {:?}, origin (m) {:?}",
+            p.corners_m, p.origin_m
+        );
     }
     for w in &i.force_sets {
         println!(
@@ -288,10 +345,25 @@ fn print_text(i: &Inspection) {
         );
     }
     for a in &i.analogs {
-        println!("  analog {} ({}): {} Hz, {} samples", a.label, if a.unit.is_empty() { "no unit" } else { &a.unit }, a.rate_hz, a.samples);
+        println!(
+            "  analog {} ({}): {} Hz, {} samples",
+            a.label,
+            if a.unit.is_empty() {
+                "no unit"
+            } else {
+                &a.unit
+            },
+            a.rate_hz,
+            a.samples
+        );
     }
     for e in &i.events {
-        println!("  event {} {} at {:.4} s", e.label, e.side.as_deref().unwrap_or(""), e.time_s);
+        println!(
+            "  event {} {} at {:.4} s",
+            e.label,
+            e.side.as_deref().unwrap_or(""),
+            e.time_s
+        );
     }
     for c in &i.mcap_channels {
         println!(
@@ -307,7 +379,10 @@ fn print_text(i: &Inspection) {
 pub fn run(a: &InspectArgs) -> Result<Outcome, Failure> {
     let i = inspect(&a.file).map_err(Failure::Input)?;
     if a.json {
-        println!("{}", serde_json::to_string_pretty(&i).map_err(|e| Failure::Input(e.to_string()))?);
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&i).map_err(|e| Failure::Input(e.to_string()))?
+        );
     } else {
         print_text(&i);
     }

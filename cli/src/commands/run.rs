@@ -1,14 +1,20 @@
-//! `gaitlab run`: discover session folders and take each through the pipeline.
+//! `gaitlab run`: discover session folders and take each through the pipeline's stages.
 //!
-//! Stages built so far: validation and `process` (ingest + analysis, tables, per-session
-//! summary.json). One bad session never stops the others: each is reported with its cause in
-//! `OUT/summary.json` and on stderr, and the exit code is 2. Later stages (fit, report, export)
-//! land here as they are built.
+//! Stages built so far: `process` (ingest + analysis, tables, per-session summary.json) and
+//! `report` (figures and report.html). One bad session never stops the others: each is
+//! reported with its cause in `DIR/summary.json`, `DIR/index.html` and on stderr, and the exit
+//! code is 2. Sessions whose inputs are unchanged since their outputs were written are kept
+//! (content hash, docs/outputs.md) unless `--force`. Later stages (fit, export) land here as
+//! they are built.
 
 use super::{Failure, Outcome};
 use crate::atomic;
-use crate::batch::SessionOutcome;
+use crate::batch::{BatchOptions, Feedback, SessionOutcome, Stages, run_sessions};
+use crate::report::index::{IndexEntry, render_index, report_link};
+use gaitlab_analysis::pipeline::AnalysisSettings;
+use gaitlab_ingest::session::discover_sessions;
 use serde::Serialize;
+use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 
 #[derive(clap::Args)]
@@ -19,10 +25,21 @@ pub struct RunArgs {
     /// Output folder (never inside an input session folder).
     #[arg(long)]
     pub out: PathBuf,
+    /// The stages to run, comma-separated, in any order: process (summary.json, tables),
+    /// report (figures, report.html).
+    #[arg(long, default_value = "process,report")]
+    pub stages: String,
+    /// Sessions processed at once (default: one per CPU core).
+    #[arg(long, value_name = "N")]
+    pub jobs: Option<usize>,
+    /// Redo every stage even when a session's inputs are unchanged since its outputs were
+    /// written.
+    #[arg(long)]
+    pub force: bool,
     /// Print the batch summary as JSON on stdout instead of a table.
     #[arg(long)]
     pub json: bool,
-    /// Print nothing but errors.
+    /// Print nothing but errors (no progress, no table).
     #[arg(long)]
     pub quiet: bool,
 }
@@ -32,12 +49,13 @@ struct BatchEntry<'a> {
     #[serde(flatten)]
     outcome: &'a SessionOutcome,
     #[serde(skip_serializing_if = "Option::is_none")]
-    summary: Option<&'a gaitlab_analysis::pipeline::SessionSummary>,
+    summary: Option<&'a serde_json::Value>,
 }
 
 #[derive(Serialize)]
 struct Batch<'a> {
     gaitlab_version: &'static str,
+    stages: Vec<&'static str>,
     sessions: Vec<BatchEntry<'a>>,
 }
 
@@ -57,47 +75,147 @@ pub fn check_out(out: &Path, sessions: &[PathBuf]) -> Result<(), Failure> {
     Ok(())
 }
 
-fn fmt(v: Option<f64>, digits: usize) -> String {
-    v.map(|x| format!("{x:.digits$}")).unwrap_or_else(|| "–".into())
-}
-
 pub fn run(args: &RunArgs) -> Result<Outcome, Failure> {
-    let outcomes = super::process::process_all(&args.paths, &args.out)?;
+    let stages = Stages::parse(&args.stages).map_err(Failure::Input)?;
+    if args.jobs == Some(0) {
+        return Err(Failure::Input("--jobs must be at least 1".into()));
+    }
+    let folders = discover_sessions(&args.paths).map_err(Failure::Input)?;
+    check_out(&args.out, &folders)?;
+    // indicatif would hide its bars by itself off a terminal; choosing here lets CI logs
+    // and pipes get plain lines instead of nothing.
+    let feedback = if args.quiet {
+        Feedback::Quiet
+    } else if std::io::stderr().is_terminal() {
+        Feedback::Bars(indicatif::MultiProgress::new())
+    } else {
+        Feedback::Log
+    };
+    let opts = BatchOptions {
+        settings: AnalysisSettings::default(),
+        stages,
+        skip_unchanged: true,
+        force: args.force,
+        feedback,
+    };
+    let outcomes = match args.jobs {
+        Some(n) => rayon::ThreadPoolBuilder::new()
+            .num_threads(n)
+            .build()
+            .map_err(|e| Failure::Input(format!("cannot start {n} worker threads: {e}")))?
+            .install(|| run_sessions(&folders, &args.out, &opts)),
+        None => run_sessions(&folders, &args.out, &opts),
+    };
+
     let batch = Batch {
         gaitlab_version: env!("CARGO_PKG_VERSION"),
-        sessions: outcomes.iter().map(|o| BatchEntry { outcome: o, summary: o.summary.as_ref() }).collect(),
+        stages: stages.names(),
+        sessions: outcomes
+            .iter()
+            .map(|o| BatchEntry {
+                outcome: o,
+                summary: o.summary.as_ref(),
+            })
+            .collect(),
     };
-    let json = serde_json::to_string_pretty(&batch).map_err(|e| Failure::Input(format!("summary.json: {e}")))?;
-    let path = args.out.join("summary.json");
-    atomic::write_file(&path, json.as_bytes()).map_err(|e| Failure::Input(format!("cannot write {}: {e}", path.display())))?;
+    let json = serde_json::to_string_pretty(&batch)
+        .map_err(|e| Failure::Input(format!("summary.json: {e}")))?;
+    let summary_path = args.out.join("summary.json");
+    atomic::write_file(&summary_path, json.as_bytes())
+        .map_err(|e| Failure::Input(format!("cannot write {}: {e}", summary_path.display())))?;
+    let index_path = args.out.join("index.html");
+    let entries: Vec<IndexEntry<'_>> = outcomes
+        .iter()
+        .map(|o| IndexEntry {
+            id: o.id.as_deref(),
+            folder: &o.folder,
+            status: o.status,
+            errors: &o.errors,
+            report: o
+                .report
+                .as_ref()
+                .filter(|p| p.is_file())
+                .and(o.id.as_deref())
+                .map(report_link),
+            summary: o.summary.as_ref(),
+            seconds: o.seconds,
+            skipped: o.unchanged(),
+        })
+        .collect();
+    let html = render_index(&entries, &stages.names()).map_err(Failure::Input)?;
+    atomic::write_file(&index_path, html.as_bytes())
+        .map_err(|e| Failure::Input(format!("cannot write {}: {e}", index_path.display())))?;
 
     let failed = outcomes.iter().filter(|o| o.status != "ok").count();
     if args.json {
         println!("{json}");
     } else if !args.quiet {
-        println!("{:<20} {:<7} {:>6} {:>10} {:>8} {:>7}", "session", "status", "trials", "speed m/s", "r(IEPO)", "time s");
-        for o in &outcomes {
-            let id = o.id.clone().unwrap_or_else(|| o.folder.display().to_string());
-            let (n, speed, r) = match &o.summary {
-                Some(s) => {
-                    let speed = s.trials.first().and_then(|t| t.speed_m_s);
-                    let r = match &s.correlation.result {
-                        gaitlab_analysis::pipeline::CorrelationResult::Defined(c) => Some(c.r),
-                        _ => None,
-                    };
-                    (s.trials.len(), speed, r)
-                }
-                None => (0, None, None),
-            };
-            println!("{id:<20} {:<7} {n:>6} {:>10} {:>8} {:>7.2}", o.status, fmt(speed, 3), fmt(r, 3), o.seconds);
-        }
-        println!("{} session(s): {} ok, {failed} failed; wrote {}", outcomes.len(), outcomes.len() - failed, path.display());
+        print_table(&outcomes);
+        println!(
+            "{} session(s): {} ok, {failed} failed; wrote {} and {}",
+            outcomes.len(),
+            outcomes.len() - failed,
+            summary_path.display(),
+            index_path.display()
+        );
     }
     for o in outcomes.iter().filter(|o| o.status != "ok") {
-        let id = o.id.clone().unwrap_or_else(|| o.folder.display().to_string());
         for e in &o.errors {
-            eprintln!("{id}: {e}");
+            eprintln!("{}: {e}", o.name());
         }
     }
-    Ok(if failed == 0 { Outcome::AllOk } else { Outcome::SomeFailed })
+    Ok(if failed == 0 {
+        Outcome::AllOk
+    } else {
+        Outcome::SomeFailed
+    })
+}
+
+fn fmt(v: Option<f64>, digits: usize) -> String {
+    v.map(|x| format!("{x:.digits$}"))
+        .unwrap_or_else(|| "–".into())
+}
+
+/// The final summary: one line per session.
+fn print_table(outcomes: &[SessionOutcome]) {
+    println!(
+        "{:<20} {:<7} {:>6} {:>13} {:>8} {:<32} {:>7}",
+        "session", "status", "trials", "speed m/s", "r(IEPO)", "stages", "time s"
+    );
+    for o in outcomes {
+        let s = o.summary.as_ref();
+        let trials = s.and_then(|s| s["trials"].as_array());
+        let speeds: Vec<f64> = trials
+            .map(|t| t.iter().filter_map(|t| t["speed_m_s"].as_f64()).collect())
+            .unwrap_or_default();
+        let speed = match (
+            speeds.iter().copied().reduce(f64::min),
+            speeds.iter().copied().reduce(f64::max),
+        ) {
+            (Some(lo), Some(hi)) if hi - lo >= 5e-4 => format!("{lo:.2}–{hi:.2}"),
+            (Some(lo), _) => fmt(Some(lo), 3),
+            _ => "–".into(),
+        };
+        let r = s.and_then(|s| s["correlation"]["r"].as_f64());
+        let stages = o
+            .stages
+            .iter()
+            .map(|(k, v)| format!("{k} {v}"))
+            .collect::<Vec<_>>()
+            .join(", ");
+        println!(
+            "{:<20} {:<7} {:>6} {:>13} {:>8} {:<32} {:>7.2}",
+            o.name(),
+            o.status,
+            trials.map_or(0, Vec::len),
+            speed,
+            fmt(r, 3),
+            if stages.is_empty() {
+                "–".into()
+            } else {
+                stages
+            },
+            o.seconds
+        );
+    }
 }
