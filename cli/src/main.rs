@@ -45,7 +45,7 @@ enum Command {
     /// Zero-lag Butterworth filtering of CSV columns.
     Filter(commands::filter::FilterArgs),
     /// Simulate the asymmetric biped walking model.
-    Simulate(commands::NotBuiltArgs),
+    Simulate(commands::simulate::SimulateArgs),
     /// Design a stable periodic gait of the model (`gait design`) or draw one (`gait show`).
     Gait(commands::NotBuiltArgs),
     /// Run the thesis's gait-stabilisation and speed-modulation scenarios.
@@ -84,6 +84,7 @@ fn main() -> ExitCode {
         Command::Filter(args) => commands::filter::run(&args),
         Command::Inspect(args) => commands::inspect::run(&args),
         Command::Convert(args) => commands::convert::run(&args),
+        Command::Simulate(args) => commands::simulate::run(&args),
         Command::SampleData { out } => commands::sample_data::run(&out),
         _ => Err(commands::Failure::NotBuilt(command_name)),
     };

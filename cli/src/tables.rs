@@ -51,20 +51,22 @@ impl Table {
 
     /// Writes `<stem>.csv` and `<stem>.parquet` atomically.
     pub fn write(&self, dir: &Path, stem: &str) -> Result<(), String> {
+        self.write_only(dir, stem, "csv")?;
+        self.write_only(dir, stem, "parquet")
+    }
+
+    /// Writes `<stem>.<ext>` atomically, `ext` being `csv` or `parquet`.
+    pub fn write_only(&self, dir: &Path, stem: &str, ext: &str) -> Result<(), String> {
         let mut df = self.frame().map_err(|e| format!("table {stem}: {e}"))?;
-        let mut csv = Vec::new();
-        CsvWriter::new(&mut csv)
-            .finish(&mut df)
-            .map_err(|e| format!("table {stem}: {e}"))?;
-        let mut parquet = Vec::new();
-        ParquetWriter::new(&mut parquet)
-            .finish(&mut df)
-            .map_err(|e| format!("table {stem}: {e}"))?;
-        for (ext, bytes) in [("csv", csv), ("parquet", parquet)] {
-            let path = dir.join(format!("{stem}.{ext}"));
-            atomic::write_file(&path, &bytes)
-                .map_err(|e| format!("cannot write {}: {e}", path.display()))?;
+        let mut bytes = Vec::new();
+        match ext {
+            "csv" => CsvWriter::new(&mut bytes).finish(&mut df).map(|_| ()),
+            "parquet" => ParquetWriter::new(&mut bytes).finish(&mut df).map(|_| ()),
+            other => return Err(format!("table {stem}: unknown table format .{other}")),
         }
-        Ok(())
+        .map_err(|e| format!("table {stem}: {e}"))?;
+        let path = dir.join(format!("{stem}.{ext}"));
+        atomic::write_file(&path, &bytes)
+            .map_err(|e| format!("cannot write {}: {e}", path.display()))
     }
 }

@@ -5,6 +5,7 @@ pub mod filter;
 pub mod inspect;
 pub mod process;
 pub mod run;
+pub mod simulate;
 pub mod sample_data;
 
 use std::fmt;

@@ -1208,49 +1208,11 @@ mod tests {
             ..RunOptions::prototype()
         };
         let nominal_run = Simulator::new(&dy, &ctrl, opts).run(&Coordination::REFERENCE_SECTION);
-        let mk = |phase: PhaseName, assisted: bool| {
-            let s: Vec<&Sample> = nominal_run
-                .samples
-                .iter()
-                .filter(|s| s.phase == phase)
-                .collect();
-            let qc = |s: &Sample| {
-                if assisted {
-                    [
-                        s.phi_thigh_rad - s.phi_unassisted_rad,
-                        s.phi_shank_rad - s.phi_thigh_rad,
-                    ]
-                } else {
-                    [s.phi_unassisted_rad - s.phi_thigh_rad, 0.0]
-                }
-            };
-            let qcd = |s: &Sample| {
-                if assisted {
-                    [
-                        s.phid_thigh_rad_s - s.phid_unassisted_rad_s,
-                        s.phid_shank_rad_s - s.phid_thigh_rad_s,
-                    ]
-                } else {
-                    [s.phid_unassisted_rad_s - s.phid_thigh_rad_s, 0.0]
-                }
-            };
-            let mut n = NominalSwing::default();
-            for k in 1..s.len() - 1 {
-                let dt = s[k + 1].t_s - s[k - 1].t_s;
-                let (a, b) = (qcd(s[k + 1]), qcd(s[k - 1]));
-                n.q.push(qc(s[k]));
-                n.v.push(qcd(s[k]));
-                n.a.push([(a[0] - b[0]) / dt, (a[1] - b[1]) / dt]);
-            }
-            n
-        };
-        let sp = Controller::SetPoint(SetPoint {
-            assisted: mk(PhaseName::AS, true),
-            unassisted: mk(PhaseName::US, false),
-            gains: Gains::default(),
-            rate_hz: 1000.0,
-            torque_limit_nm: None,
-        });
+        let sp = Controller::SetPoint(SetPoint::from_nominal(
+            &nominal_run.samples,
+            Gains::default(),
+            1000.0,
+        ));
         let r =
             Simulator::new(&dy, &sp, RunOptions::prototype()).run(&Coordination::REFERENCE_SECTION);
         assert!(r.failure.is_none(), "{:?}", r.failure);

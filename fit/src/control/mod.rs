@@ -337,6 +337,57 @@ pub struct SetPoint {
     pub torque_limit_nm: Option<f64>,
 }
 
+impl SetPoint {
+    /// The set-point controller of a nominal gait (thesis eqs. 56–58): its recorded samples of
+    /// the assisted swing (AS: hip q3, knee q4) and the unassisted swing (US: hip φ_U − φ_A),
+    /// with velocities from the recorded rates and accelerations by central differences.
+    /// Record the nominal run finely (e.g. `sample_period_s = 0.001`): the controller tracks the
+    /// nearest of these points.
+    pub fn from_nominal(samples: &[crate::biped::Sample], gains: Gains, rate_hz: f64) -> SetPoint {
+        use crate::biped::PhaseName;
+        let mk = |phase: PhaseName, assisted: bool| {
+            let s: Vec<&crate::biped::Sample> =
+                samples.iter().filter(|s| s.phase == phase).collect();
+            let qc = |s: &crate::biped::Sample| {
+                if assisted {
+                    [
+                        s.phi_thigh_rad - s.phi_unassisted_rad,
+                        s.phi_shank_rad - s.phi_thigh_rad,
+                    ]
+                } else {
+                    [s.phi_unassisted_rad - s.phi_thigh_rad, 0.0]
+                }
+            };
+            let qcd = |s: &crate::biped::Sample| {
+                if assisted {
+                    [
+                        s.phid_thigh_rad_s - s.phid_unassisted_rad_s,
+                        s.phid_shank_rad_s - s.phid_thigh_rad_s,
+                    ]
+                } else {
+                    [s.phid_unassisted_rad_s - s.phid_thigh_rad_s, 0.0]
+                }
+            };
+            let mut n = NominalSwing::default();
+            for k in 1..s.len().saturating_sub(1) {
+                let dt = s[k + 1].t_s - s[k - 1].t_s;
+                let (a, b) = (qcd(s[k + 1]), qcd(s[k - 1]));
+                n.q.push(qc(s[k]));
+                n.v.push(qcd(s[k]));
+                n.a.push([(a[0] - b[0]) / dt, (a[1] - b[1]) / dt]);
+            }
+            n
+        };
+        SetPoint {
+            assisted: mk(PhaseName::AS, true),
+            unassisted: mk(PhaseName::US, false),
+            gains,
+            rate_hz,
+            torque_limit_nm: None,
+        }
+    }
+}
+
 /// The controller of a run.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub enum Controller {
