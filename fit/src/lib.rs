@@ -12,6 +12,7 @@
 //! - [`biped`]: the thesis model — parameters, dynamics, impacts, domains, runs.
 //! - [`control`]: coordination, set-point and passive controllers.
 //! - [`poincare`]: fixed points of return maps, Jacobians, spectra.
+//! - [`optim`]: the SQP (damped BFGS, ℓ1 merit, elastic mode, clarabel QPs) for gait design.
 //! - [`simulate`]: the library side of `gaitlab simulate` (TOML spec → run → rows).
 //!
 //! Model, coordinates and every modelling choice: docs/MODEL.md.
@@ -24,5 +25,6 @@ pub mod biped;
 pub mod control;
 pub mod dslip;
 pub mod hybrid;
+pub mod optim;
 pub mod poincare;
 pub mod simulate;

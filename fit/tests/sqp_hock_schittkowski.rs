@@ -1,0 +1,182 @@
+//! The SQP on standard problems with known optima: Hock & Schittkowski (1981), "Test Examples
+//! for Nonlinear Programming Codes", problems 6, 35, 39, 71, plus an inconsistent
+//! linearisation that needs the elastic mode.
+
+use gaitlab_fit::optim::*;
+
+struct Hs71;
+impl Problem for Hs71 {
+    fn dim(&self) -> usize {
+        4
+    }
+    fn eval(&self, x: &[f64]) -> Result<Evaluation, NotEvaluable> {
+        Ok(Evaluation {
+            f: x[0] * x[3] * (x[0] + x[1] + x[2]) + x[2],
+            eq: vec![x.iter().map(|v| v * v).sum::<f64>() - 40.0],
+            ineq: vec![x.iter().product::<f64>() - 25.0],
+        })
+    }
+    fn bounds(&self) -> (Vec<f64>, Vec<f64>) {
+        (vec![1.0; 4], vec![5.0; 4])
+    }
+}
+
+struct Hs6;
+impl Problem for Hs6 {
+    fn dim(&self) -> usize {
+        2
+    }
+    fn eval(&self, x: &[f64]) -> Result<Evaluation, NotEvaluable> {
+        Ok(Evaluation {
+            f: (1.0 - x[0]).powi(2),
+            eq: vec![10.0 * (x[1] - x[0] * x[0])],
+            ineq: vec![],
+        })
+    }
+}
+
+struct Hs35;
+impl Problem for Hs35 {
+    fn dim(&self) -> usize {
+        3
+    }
+    fn eval(&self, x: &[f64]) -> Result<Evaluation, NotEvaluable> {
+        let (a, b, c) = (x[0], x[1], x[2]);
+        Ok(Evaluation {
+            f: 9.0 - 8.0 * a - 6.0 * b - 4.0 * c
+                + 2.0 * a * a
+                + 2.0 * b * b
+                + c * c
+                + 2.0 * a * b
+                + 2.0 * a * c,
+            eq: vec![],
+            ineq: vec![3.0 - a - b - 2.0 * c],
+        })
+    }
+    fn bounds(&self) -> (Vec<f64>, Vec<f64>) {
+        (vec![0.0; 3], vec![f64::INFINITY; 3])
+    }
+}
+
+struct Hs39;
+impl Problem for Hs39 {
+    fn dim(&self) -> usize {
+        4
+    }
+    fn eval(&self, x: &[f64]) -> Result<Evaluation, NotEvaluable> {
+        Ok(Evaluation {
+            f: -x[0],
+            eq: vec![
+                x[1] - x[0].powi(3) - x[2] * x[2],
+                x[0] * x[0] - x[1] - x[3] * x[3],
+            ],
+            ineq: vec![],
+        })
+    }
+}
+
+/// x² = 1 from x = 0: the linearisation 0·d = 1 is inconsistent at the start.
+struct Inconsistent;
+impl Problem for Inconsistent {
+    fn dim(&self) -> usize {
+        2
+    }
+    fn eval(&self, x: &[f64]) -> Result<Evaluation, NotEvaluable> {
+        Ok(Evaluation {
+            f: x[1] * x[1] + 0.1 * x[0],
+            eq: vec![x[0] * x[0] - 1.0],
+            ineq: vec![],
+        })
+    }
+}
+
+fn run<P: Problem>(p: &P, x0: &[f64]) -> SqpResult {
+    let r = solve(
+        p,
+        &Start {
+            x: x0.to_vec(),
+            ..Start::default()
+        },
+        &SqpSettings::default(),
+        &|_| {},
+    )
+    .unwrap();
+    assert_eq!(r.status, SqpStatus::Converged, "{:#?}", r.log.last());
+    r
+}
+
+#[test]
+fn hs71() {
+    // Optimum (HS 1981): x* = (1, 4.7429994, 3.8211503, 1.3794082), f* = 17.0140173.
+    let r = run(&Hs71, &[1.0, 5.0, 5.0, 1.0]);
+    let want = [1.0, 4.742_999_4, 3.821_150_3, 1.379_408_2];
+    for (a, b) in r.x.iter().zip(want) {
+        assert!((a - b).abs() < 1e-6, "{:?}", r.x);
+    }
+    assert!((r.value.f - 17.014_017_3).abs() < 1e-6, "{}", r.value.f);
+    assert!(r.lambda_ineq[0] >= 0.0);
+    assert!(r.log.len() < 30, "{} iterations", r.log.len());
+}
+
+#[test]
+fn hs6_from_the_standard_start() {
+    let r = run(&Hs6, &[-1.2, 1.0]);
+    assert!(
+        (r.x[0] - 1.0).abs() < 1e-6 && (r.x[1] - 1.0).abs() < 1e-6,
+        "{:?}",
+        r.x
+    );
+    assert!(r.value.f < 1e-12);
+}
+
+#[test]
+fn hs35_quadratic_with_bounds() {
+    // x* = (4/3, 7/9, 4/9), f* = 1/9 (the QP is exact: few iterations).
+    let r = run(&Hs35, &[0.5, 0.5, 0.5]);
+    for (a, b) in r.x.iter().zip([4.0 / 3.0, 7.0 / 9.0, 4.0 / 9.0]) {
+        assert!((a - b).abs() < 1e-7, "{:?}", r.x);
+    }
+    assert!((r.value.f - 1.0 / 9.0).abs() < 1e-10);
+}
+
+#[test]
+fn hs39_two_equalities() {
+    let r = run(&Hs39, &[2.0, 2.0, 2.0, 2.0]);
+    for (a, b) in r.x.iter().zip([1.0, 1.0, 0.0, 0.0]) {
+        assert!((a - b).abs() < 1e-5, "{:?}", r.x);
+    }
+    assert!((r.value.f + 1.0).abs() < 1e-8);
+}
+
+#[test]
+fn elastic_mode_recovers_from_an_inconsistent_linearisation() {
+    let r = run(&Inconsistent, &[0.0, 0.3]);
+    // Either root is feasible; the −0.1·x linear term... f = x₂² + 0.1 x₁ prefers x₁ = −1.
+    assert!(
+        (r.x[0] + 1.0).abs() < 1e-7 || (r.x[0] - 1.0).abs() < 1e-7,
+        "{:?}",
+        r.x
+    );
+    assert!(r.log[0].elastic, "the first QP must be elastic");
+}
+
+#[test]
+fn results_are_deterministic_and_warm_starts_are_cheaper() {
+    let a = run(&Hs71, &[1.0, 5.0, 5.0, 1.0]);
+    let b = run(&Hs71, &[1.0, 5.0, 5.0, 1.0]);
+    assert_eq!(a.x, b.x);
+    assert_eq!(a.log, b.log);
+    let warm = solve(
+        &Hs71,
+        &Start {
+            x: a.x.clone(),
+            hessian: Some(a.hessian.clone()),
+            rho: Some(a.rho),
+        },
+        &SqpSettings::default(),
+        &|_| {},
+    )
+    .unwrap();
+    assert_eq!(warm.status, SqpStatus::Converged);
+    assert!(warm.log.len() <= 2, "{}", warm.log.len());
+}
