@@ -11,8 +11,8 @@ pub mod events;
 pub mod strides;
 
 pub mod filter;
-pub mod stats;
 pub mod kinematics;
-pub mod progression;
 pub mod pipeline;
+pub mod progression;
 pub mod pushoff;
+pub mod stats;

@@ -18,7 +18,10 @@ fn trial() -> Trial {
     let f = |k: usize, i: usize| ((i as f64) * 0.001 * (k + 1) as f64).sin() * 300.0 + k as f64;
     let plate = |p: usize| ForcePlate {
         label: format!("FP{}", p + 1),
-        time: TimeBase { rate_hz: analog_hz, first_time_s: 0.0 },
+        time: TimeBase {
+            rate_hz: analog_hz,
+            first_time_s: 0.0,
+        },
         plate_type: PlateType::SixComponent,
         corners_m: [
             [1.8, 0.0, 0.5 * p as f64 + 0.5],
@@ -40,10 +43,23 @@ fn trial() -> Trial {
     Trial {
         plates: vec![plate(0), plate(1)],
         markers: Some(MarkerSet {
-            time: TimeBase { rate_hz: point_hz, first_time_s: 0.0 },
+            time: TimeBase {
+                rate_hz: point_hz,
+                first_time_s: 0.0,
+            },
             labels: (0..20).map(|m| format!("M{m:02}")).collect(),
             positions_m: (0..20)
-                .map(|m| (0..frames).map(|i| [0.01 * i as f64, 0.5 + 0.01 * m as f64, (i as f64 * 0.01).cos()]).collect())
+                .map(|m| {
+                    (0..frames)
+                        .map(|i| {
+                            [
+                                0.01 * i as f64,
+                                0.5 + 0.01 * m as f64,
+                                (i as f64 * 0.01).cos(),
+                            ]
+                        })
+                        .collect()
+                })
                 .collect(),
         }),
         ..Trial::default()
@@ -64,5 +80,6 @@ fn file() -> &'static (PathBuf, usize) {
 #[divan::bench(sample_count = 20)]
 fn read_60s_two_plates_20_markers(b: divan::Bencher) {
     let (path, len) = file();
-    b.counter(divan::counter::BytesCount::new(*len)).bench(|| gaitlab_ingest::c3d::read(path, &AxisMap::IDENTITY).unwrap());
+    b.counter(divan::counter::BytesCount::new(*len))
+        .bench(|| gaitlab_ingest::c3d::read(path, &AxisMap::IDENTITY).unwrap());
 }

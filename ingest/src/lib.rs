@@ -13,6 +13,7 @@ pub mod c3d;
 pub mod forceplate;
 pub mod frame;
 pub mod mcap_io;
+pub mod read;
 pub mod session;
 pub mod text;
 pub mod trial;

@@ -5,7 +5,7 @@
 //! own calibration file for BTK's Gait.c3d.
 
 use gaitlab_ingest::c3d;
-use gaitlab_ingest::forceplate::{lab_wrench, PlateFrame};
+use gaitlab_ingest::forceplate::{PlateFrame, lab_wrench};
 use gaitlab_ingest::frame::AxisMap;
 use gaitlab_ingest::trial::{PlateType, Side, Trial};
 use std::path::{Path, PathBuf};
@@ -240,10 +240,11 @@ fn c3d_gait_dec_integer_type4_calibration() {
     let t = c3d::read(&path, &z_up()).unwrap();
     assert_eq!(t.markers.as_ref().unwrap().labels.len(), 33);
     assert_eq!(t.plates.len(), 2);
-    assert!(t
-        .plates
-        .iter()
-        .all(|p| p.plate_type == PlateType::Calibrated6));
+    assert!(
+        t.plates
+            .iter()
+            .all(|p| p.plate_type == PlateType::Calibrated6)
+    );
     assert_eq!(t.analogs.len(), 16);
     assert_eq!(
         (t.analogs[0].label.as_str(), t.analogs[0].unit.as_str()),

@@ -5,8 +5,8 @@ pub mod filter;
 pub mod inspect;
 pub mod process;
 pub mod run;
-pub mod simulate;
 pub mod sample_data;
+pub mod simulate;
 
 use std::fmt;
 

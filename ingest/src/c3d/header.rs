@@ -7,8 +7,8 @@
 //! event labels are four characters; word 151 the number of header events (≤ 18), their times
 //! (floats, s) from byte 304, display flags from byte 376, labels from byte 396.
 
-use super::bytes::{Bytes, Processor};
 use super::C3dError;
+use super::bytes::{Bytes, Processor};
 
 /// An event stored in the header (older writers; Nexus and ezc3d leave these empty).
 #[derive(Clone, Debug, PartialEq)]

@@ -10,8 +10,8 @@
 //! section's bytes; data is copied only from slices that exist, so no length field can cause
 //! an allocation larger than the file.
 
-use super::bytes::{Bytes, Processor};
 use super::C3dError;
+use super::bytes::{Bytes, Processor};
 
 /// A parameter's stored data type.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]

@@ -35,9 +35,9 @@
 //! "N.mm", "N·mm" (×0.001), "Nm", "N.m" (×1) or blank (N × POINT:UNITS, the convention ezc3d's
 //! CoP maths assumes). TYPE 3 and 4 outputs are in N and N × POINT:UNITS by construction.
 
+use super::C3dError;
 use super::bytes::Bytes;
 use super::reader::Layout;
-use super::C3dError;
 use crate::frame::AxisMap;
 use crate::trial::{ForcePlate, PlateChannels, PlateType, TimeBase};
 
@@ -133,7 +133,7 @@ pub fn extract(
                     at("TYPE"),
                     format!("FORCE_PLATFORM:TYPE 2, 3 or 4 for plate {}", i + 1),
                     format!("type {type_code}"),
-                ))
+                ));
             }
         };
         if stride < n_ch || channel_ids.len() < stride * (i + 1) {

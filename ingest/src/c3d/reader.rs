@@ -309,7 +309,7 @@ pub fn layout(bytes: &[u8], file: &str) -> Result<Layout, C3dError> {
                 data_offset,
                 format!("{frames} frames of {frame_bytes} bytes in the data section"),
                 format!("{available} bytes before the end of the file"),
-            ))
+            ));
         }
     }
 

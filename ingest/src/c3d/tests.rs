@@ -6,7 +6,7 @@
 
 use super::bytes::Processor;
 use super::params::Kind;
-use super::writer::{encode, Format};
+use super::writer::{Format, encode};
 use super::*;
 use crate::forceplate::channels_from_lab;
 use crate::trial::{
@@ -665,7 +665,7 @@ fn build_plate_file(
     units: &[&str],
     fp: Vec<(String, super::params::Value, String)>,
 ) -> Vec<u8> {
-    use super::params::{encode as enc, GroupOut, Value};
+    use super::params::{GroupOut, Value, encode as enc};
     let n = units.len();
     let s = |v: &[&str]| Value::Strings {
         values: v.iter().map(|x| x.to_string()).collect(),
@@ -960,7 +960,7 @@ fn utf8_labels_and_units_round_trip() {
 
 #[test]
 fn unsigned_integer_analog_with_unsigned_offsets() {
-    use super::params::{encode as enc, GroupOut, Value};
+    use super::params::{GroupOut, Value, encode as enc};
     // A 12-bit-style unsigned converter: raw 40000 with OFFSET 32768 (stored in an int16 word as
     // its bit pattern), SCALE 0.5 V per count, GEN_SCALE 2: (40000 − 32768) · 0.5 · 2 = 7232.
     let p = |name: &str, v: Value| (name.to_string(), v, String::new());

@@ -28,7 +28,7 @@
 
 use super::bytes::Processor;
 use super::header::Header;
-use super::params::{encode as encode_params, GroupOut, Value};
+use super::params::{GroupOut, Value, encode as encode_params};
 use super::plates::REACTION_SIGN;
 use crate::frame::AxisMap;
 use crate::trial::{Side, TimeBase, Trial};
@@ -212,7 +212,7 @@ pub fn encode(
         (None, None) => {
             return Err(invalid(
                 "the trial has no markers, plates or analog channels to write",
-            ))
+            ));
         }
     };
     let rate = point_time.rate_hz;

@@ -37,7 +37,6 @@ use std::collections::BTreeMap;
 use std::io::Write;
 use std::path::Path;
 
-
 /// Which quantity of a group a column is.
 #[derive(Clone, Copy, PartialEq, Eq, Debug)]
 enum Quantity {
@@ -461,7 +460,10 @@ pub fn write<W: Write>(
     writeln!(w, "inDegrees=no")?;
     writeln!(w, "DataRate={}", fmt_exact(first.time.rate_hz))?;
     // OpenSim ignores header lines it does not know; this one says what the columns are.
-    writeln!(w, "gaitlab_convention=force on the body (ground reaction) N; point = centre of pressure m; torque = free moment at the CoP N.m")?;
+    writeln!(
+        w,
+        "gaitlab_convention=force on the body (ground reaction) N; point = centre of pressure m; torque = free moment at the CoP N.m"
+    )?;
     writeln!(w, "endheader")?;
     write!(w, "time")?;
     for t in &tags {
