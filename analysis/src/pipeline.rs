@@ -16,7 +16,7 @@ use crate::filter::{FilterSettings, KINEMATIC_CUTOFF_HZ, KINETIC_CUTOFF_HZ, zero
 use crate::kinematics::{JointAngles, Landmarks, joint_angles};
 use crate::progression::{
     COORDINATION_POINTS, CoordinationCurve, CurveSimilarity, TOE_OFF_COP_MIN_LOAD_BW, Trajectory,
-    cop_at_toe_off, normalised_phase, resample_on_phase, similarity, theta,
+    cop_at_toe_off, normalised_phase, resample_on_phase, similarity, theta, theta_at,
 };
 use crate::pushoff::{effective_pushoff_impulse, propulsion};
 use crate::strides::{MeanCycle, Stride, StrideSet, mean_cycle, normalise, sample_at, segment};
@@ -95,6 +95,12 @@ pub struct StrideMetrics {
     pub propulsive_impulse_n_s: Option<f64>,
     pub theta_f_deg: Option<f64>,
     pub i_epo_n_s: Option<f64>,
+    /// θ at the start and end of this side's single support (the other foot's toe-off and
+    /// heel strike), deg.
+    pub theta_ss_start_deg: Option<f64>,
+    pub theta_ss_end_deg: Option<f64>,
+    /// Walking speed over the stride: mean belt speed + the pelvis's mean forward velocity, m/s.
+    pub speed_m_s: Option<f64>,
 }
 
 /// The per-trial metrics, named as in summary.json `trials[]` (docs/outputs.md).
@@ -120,6 +126,9 @@ pub struct TrialMetrics {
     pub ap_propulsive_peak_bw: PerSide<f64>,
     pub propulsive_impulse_n_s: PerSide<f64>,
     pub theta_f_deg: PerSide<f64>,
+    /// θ at the start (θ_s) and end of single support, deg (thesis §3.4).
+    pub theta_ss_start_deg: PerSide<f64>,
+    pub theta_ss_end_deg: PerSide<f64>,
     pub i_epo_n_s: PerSide<f64>,
     pub i_epo_bw_s: PerSide<f64>,
     pub strides_used: PerSide<usize>,
@@ -146,6 +155,9 @@ pub struct TrialAnalysis {
     pub cycles: BTreeMap<Side, SideCycles>,
     /// Assisted hip and knee against the unassisted θ (thesis Fig. 14); absent without markers.
     pub coordination: Option<CoordinationCurve>,
+    /// Per side, the mean of the 20 largest AP GRF samples of that side's plate, N (the PA
+    /// trial's visual target when this is the Baseline, thesis §3.1).
+    pub agrf_top20_mean_n: PerSide<f64>,
     pub warnings: Vec<String>,
 }
 
@@ -432,6 +444,43 @@ fn grf_peaks(src: &Source, c: &Contact, bw: f64) -> [Option<f64>; 5] {
     ]
 }
 
+/// The belt speed signal: a constant, or the analog channel that records it.
+#[derive(Clone, Copy)]
+enum Belt<'a> {
+    Constant(f64),
+    Channel(&'a gaitlab_ingest::trial::AnalogChannel),
+    Unknown,
+}
+
+impl Belt<'_> {
+    fn of<'t>(trial: &'t Trial, cfg: &TrialConfig) -> Belt<'t> {
+        match &cfg.belt_speed {
+            BeltSpeed::Constant { belt_speed_m_s } => Belt::Constant(*belt_speed_m_s),
+            BeltSpeed::Channel { belt_speed_channel } => trial
+                .analog(belt_speed_channel)
+                .map_or(Belt::Unknown, Belt::Channel),
+        }
+    }
+
+    /// Mean belt speed over [a, b], m/s.
+    fn mean_over(&self, a: f64, b: f64) -> Option<f64> {
+        match self {
+            Belt::Constant(v) => Some(*v),
+            Belt::Channel(ch) => {
+                let i0 = ((a - ch.time.first_time_s) * ch.time.rate_hz)
+                    .ceil()
+                    .max(0.0) as usize;
+                let i1 = (((b - ch.time.first_time_s) * ch.time.rate_hz)
+                    .floor()
+                    .max(0.0) as usize)
+                    .min(ch.values.len().saturating_sub(1));
+                mean((i0..=i1).filter_map(|i| ch.values.get(i).copied()))
+            }
+            Belt::Unknown => None,
+        }
+    }
+}
+
 /// The belt speed over the trial: the constant, or the channel's mean.
 fn belt_speed(trial: &Trial, cfg: &TrialConfig, warnings: &mut Vec<String>) -> Option<f64> {
     match &cfg.belt_speed {
@@ -561,7 +610,16 @@ pub fn analyse_trial(
         for st in &set.used {
             let c = &contacts[st.contact];
             let src = srcs.get(c.plate);
-            rows.push(stride_metrics(st, c, src, side, &landmarks, &angles, bw));
+            rows.push(stride_metrics(
+                st,
+                c,
+                src,
+                side,
+                &landmarks,
+                &angles,
+                bw,
+                Belt::of(trial, cfg),
+            ));
             if let Some(src) = src {
                 grf_v.push(
                     normalise(
@@ -616,7 +674,20 @@ pub fn analyse_trial(
         &landmarks,
         &angles,
     );
+    let mut agrf_top20_mean_n = PerSide::default();
+    for side in Side::BOTH {
+        let samples: Vec<f64> = srcs
+            .iter()
+            .filter(|x| x.side == side)
+            .flat_map(|x| x.grf[0].iter().copied())
+            .collect();
+        agrf_top20_mean_n.set(
+            side,
+            crate::pushoff::visual_target_n(&samples, crate::pushoff::VISUAL_TARGET_SAMPLES),
+        );
+    }
     Ok(TrialAnalysis {
+        agrf_top20_mean_n,
         metrics,
         strides: rows,
         cycles,
@@ -713,8 +784,31 @@ fn stride_metrics(
     landmarks: &BTreeMap<Side, Landmarks>,
     angles: &BTreeMap<Side, JointAngles>,
     bw: f64,
+    belt: Belt,
 ) -> StrideMetrics {
     let dur = st.duration_s();
+    // Pelvis forward velocity over the stride, both sides' pelvis markers averaged.
+    let drift = mean(landmarks.values().filter_map(|l| {
+        let x: Vec<f64> = l.pelvis.iter().map(|p| p[0]).collect();
+        let v = (sample_at(&x, &l.time, st.next_heel_strike_s)
+            - sample_at(&x, &l.time, st.heel_strike_s))
+            / dur;
+        v.is_finite().then_some(v)
+    }));
+    let speed_m_s = belt
+        .mean_over(st.heel_strike_s, st.next_heel_strike_s)
+        .map(|b| b + drift.unwrap_or(0.0));
+    let theta_ss = |t: f64| -> Option<f64> {
+        let (src, l) = (src?, landmarks.get(&side)?);
+        let (hx, hy): (Vec<f64>, Vec<f64>) = l.hip.iter().map(|p| (p[0], p[1])).unzip();
+        let hip = Trajectory {
+            time: &l.time,
+            x_m: &hx,
+            y_m: &hy,
+        };
+        let th = theta_at(&src.cop, &src.time, t, &hip);
+        th.is_finite().then(|| th.to_degrees())
+    };
     let step_length_m = match (landmarks.get(&side), landmarks.get(&side.other())) {
         (Some(a), Some(b)) => {
             let xa = sample_at(
@@ -795,6 +889,9 @@ fn stride_metrics(
             (Some(p), Some(t)) => Some(effective_pushoff_impulse(p, t)),
             _ => None,
         },
+        theta_ss_start_deg: theta_ss(st.other_toe_off_s),
+        theta_ss_end_deg: theta_ss(st.other_heel_strike_s),
+        speed_m_s,
     }
 }
 
@@ -830,6 +927,8 @@ fn trial_metrics(
         ap_propulsive_peak_bw: PerSide::default(),
         propulsive_impulse_n_s: PerSide::default(),
         theta_f_deg: PerSide::default(),
+        theta_ss_start_deg: PerSide::default(),
+        theta_ss_end_deg: PerSide::default(),
         i_epo_n_s: PerSide::default(),
         i_epo_bw_s: PerSide::default(),
         strides_used: PerSide::default(),
@@ -873,6 +972,9 @@ fn trial_metrics(
         m.propulsive_impulse_n_s
             .set(side, avg(|x| x.propulsive_impulse_n_s));
         m.theta_f_deg.set(side, avg(|x| x.theta_f_deg));
+        m.theta_ss_start_deg
+            .set(side, avg(|x| x.theta_ss_start_deg));
+        m.theta_ss_end_deg.set(side, avg(|x| x.theta_ss_end_deg));
         let iepo = avg(|x| x.i_epo_n_s);
         m.i_epo_n_s.set(side, iepo);
         m.i_epo_bw_s.set(side, iepo.map(|i| i / bw));
@@ -892,6 +994,21 @@ fn trial_metrics(
         }
     }
     m
+}
+
+/// Pearson statistics of (x, y) pairs as a summary block.
+pub fn correlate(x: &[f64], y: &[f64]) -> CorrelationSummary {
+    CorrelationSummary {
+        x: "i_epo_bw_s",
+        y: "speed_m_s",
+        result: match crate::stats::pearson(x, y) {
+            Ok(c) => CorrelationResult::Defined(c),
+            Err(u) => CorrelationResult::Undefined {
+                n: x.len(),
+                undefined: u.reason,
+            },
+        },
+    }
 }
 
 /// The subject block of summary.json.
@@ -934,6 +1051,15 @@ pub struct SessionSummary {
     pub subject: SubjectSummary,
     pub trials: Vec<TrialMetrics>,
     pub correlation: CorrelationSummary,
+    /// The same over every used stride of the push-off side in all trials (x = the stride's
+    /// I_EPO in BW·s, y = the stride's speed).
+    pub correlation_strides: CorrelationSummary,
+    /// The (I_EPO BW·s, speed m/s) pairs behind `correlation_strides`, for pooling subjects.
+    pub pushoff_stride_pairs: Vec<[f64; 2]>,
+    /// The PA trial's visual target (thesis §3.1): the mean of the 20 largest AP GRF samples
+    /// of the Baseline trial's push-off side, N; absent without a Baseline trial.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub pa_visual_target_n: Option<f64>,
     /// Each trial's coordination curve against the Baseline's (the first trial when none is
     /// named Baseline): how much the assisted side's coupling to θ changes with speed.
     pub coordination_similarity: Vec<TrialSimilarity>,
@@ -968,6 +1094,34 @@ pub fn summarise_session(
             Err(e) => warnings.push(format!("{name}: not analysed: {e}")),
         }
     }
+    // Stride-level pairs of the push-off side, over every trial.
+    let (mut xs, mut ys) = (Vec::new(), Vec::new());
+    let bw = subject.body_mass_kg * G_M_S2;
+    for a in trials.iter().filter_map(|(_, r)| r.as_ref().ok()) {
+        for st in a.strides.iter().filter(|st| st.side == side) {
+            if let (Some(i), Some(v)) = (st.i_epo_n_s, st.speed_m_s) {
+                xs.push(i / bw);
+                ys.push(v);
+            }
+        }
+    }
+    let pushoff_stride_pairs: Vec<[f64; 2]> = xs.iter().zip(&ys).map(|(a, b)| [*a, *b]).collect();
+    let correlation_strides = CorrelationSummary {
+        x: "i_epo_bw_s",
+        y: "speed_m_s",
+        result: match crate::stats::pearson(&xs, &ys) {
+            Ok(c) => CorrelationResult::Defined(c),
+            Err(u) => CorrelationResult::Undefined {
+                n: xs.len(),
+                undefined: u.reason,
+            },
+        },
+    };
+    let pa_visual_target_n = trials
+        .iter()
+        .find(|(n, _)| n.eq_ignore_ascii_case("baseline"))
+        .and_then(|(_, r)| r.as_ref().ok())
+        .and_then(|a| a.agrf_top20_mean_n.get(side));
     let result = match crate::stats::pearson(&x, &y) {
         Ok(c) => CorrelationResult::Defined(c),
         Err(u) => CorrelationResult::Undefined {
@@ -999,6 +1153,9 @@ pub fn summarise_session(
         }
     }
     SessionSummary {
+        correlation_strides,
+        pushoff_stride_pairs,
+        pa_visual_target_n,
         id: id.to_string(),
         coordination_similarity,
         subject: SubjectSummary {

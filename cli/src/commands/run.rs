@@ -57,6 +57,43 @@ struct Batch<'a> {
     gaitlab_version: &'static str,
     stages: Vec<&'static str>,
     sessions: Vec<BatchEntry<'a>>,
+    /// Speed against push-off I_EPO pooled over every processed session.
+    pooled: Pooled,
+}
+
+#[derive(Serialize)]
+struct Pooled {
+    sessions: usize,
+    /// One pair per trial: the push-off side's I_EPO (BW·s) and the trial's speed.
+    trials: gaitlab_analysis::pipeline::CorrelationSummary,
+    /// One pair per used stride of each session's push-off side.
+    strides: gaitlab_analysis::pipeline::CorrelationSummary,
+}
+
+/// Pools the sessions' summaries (read from their summary.json values, so sessions kept
+/// unchanged from an earlier run count too).
+fn pool(summaries: &[&serde_json::Value]) -> Pooled {
+    let (mut tx, mut ty, mut sx, mut sy) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+    for s in summaries {
+        let side = s["subject"]["pushoff_side"].as_str().unwrap_or("");
+        for t in s["trials"].as_array().into_iter().flatten() {
+            if let (Some(x), Some(y)) = (t["i_epo_bw_s"][side].as_f64(), t["speed_m_s"].as_f64()) {
+                tx.push(x);
+                ty.push(y);
+            }
+        }
+        for p in s["pushoff_stride_pairs"].as_array().into_iter().flatten() {
+            if let (Some(x), Some(y)) = (p[0].as_f64(), p[1].as_f64()) {
+                sx.push(x);
+                sy.push(y);
+            }
+        }
+    }
+    Pooled {
+        sessions: summaries.len(),
+        trials: gaitlab_analysis::pipeline::correlate(&tx, &ty),
+        strides: gaitlab_analysis::pipeline::correlate(&sx, &sy),
+    }
 }
 
 /// Refuses an output folder inside (or equal to) an input session folder.
@@ -117,6 +154,12 @@ pub fn run(args: &RunArgs) -> Result<Outcome, Failure> {
                 summary: o.summary.as_ref(),
             })
             .collect(),
+        pooled: pool(
+            &outcomes
+                .iter()
+                .filter_map(|o| o.summary.as_ref())
+                .collect::<Vec<_>>(),
+        ),
     };
     let json = serde_json::to_string_pretty(&batch)
         .map_err(|e| Failure::Input(format!("summary.json: {e}")))?;
