@@ -438,8 +438,9 @@ pub fn read_trial(bytes: &[u8], file: &str, axes: &AxisMap) -> Result<Trial, C3d
     let n_analog = l.frames * l.samples_per_frame;
     let mut analog: Vec<Vec<f64>> = vec![Vec::with_capacity(n_analog); l.channels];
     let word = if l.float { 4 } else { 2 };
-    // The layout already checked that the whole data section is inside the buffer.
-    let data = &bytes[l.data_offset..l.data_offset + l.frames * l.frame_bytes];
+    // The layout checked that the data section fits in the buffer; a file with no frames may
+    // name a data block past its end (found by fuzzing), which is then simply empty.
+    let data = bytes.get(l.data_offset..l.data_offset + l.frames * l.frame_bytes).unwrap_or(&[]);
     let value = |chunk: &[u8]| -> f64 {
         if l.float {
             p.f32_from([chunk[0], chunk[1], chunk[2], chunk[3]]) as f64
