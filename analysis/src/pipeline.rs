@@ -444,6 +444,45 @@ fn grf_peaks(src: &Source, c: &Contact, bw: f64) -> [Option<f64>; 5] {
     ]
 }
 
+/// Replaces marker-derived angles by the angle channels the file carries, where the session
+/// maps them (`lab.angles`): their first component (sagittal, degrees, Plug-in Gait's flexion-
+/// positive convention), filtered like the markers (6 Hz) and sampled at the marker frames.
+#[allow(clippy::too_many_arguments)]
+fn file_angles(
+    trial: &Trial,
+    map: &gaitlab_ingest::session::AngleMapping,
+    time: &TimeBase,
+    frames: usize,
+    side: Side,
+    s: &AnalysisSettings,
+    out: &mut JointAngles,
+    warnings: &mut Vec<String>,
+) {
+    for (joint, label, target) in [
+        ("hip", &map.hip, &mut out.hip_flexion_rad),
+        ("knee", &map.knee, &mut out.knee_flexion_rad),
+        ("ankle", &map.ankle, &mut out.ankle_dorsiflexion_rad),
+    ] {
+        let Some(label) = label else { continue };
+        let Some(ch) = trial.angle(label) else {
+            warnings.push(format!("{side} {joint}: angle channel \"{label}\" (lab.angles) is not in the trial; the marker-derived angle is used"));
+            continue;
+        };
+        let raw: Vec<f64> = ch.values_deg.iter().map(|v| v[0]).collect();
+        let filtered = filt(
+            &raw,
+            ch.time.rate_hz,
+            s.kinematic_cutoff_hz,
+            s,
+            &format!("{side} {joint} angle channel"),
+            warnings,
+        );
+        *target = (0..frames)
+            .map(|i| sample_at(&filtered, &ch.time, time.time_s(i)).to_radians())
+            .collect();
+    }
+}
+
 /// The belt speed signal: a constant, or the analog channel that records it.
 #[derive(Clone, Copy)]
 enum Belt<'a> {
@@ -541,7 +580,20 @@ pub fn analyse_trial(
                 match Landmarks::from_markers(m, &lab.markers[&side]) {
                     Ok(l) => {
                         let f = filtered_landmarks(&l, s, side, &mut warnings);
-                        angles.insert(side, joint_angles(&f));
+                        let mut a = joint_angles(&f);
+                        if let Some(map) = lab.angles.as_ref().and_then(|m| m.get(&side)) {
+                            file_angles(
+                                trial,
+                                map,
+                                &f.time,
+                                f.frames(),
+                                side,
+                                s,
+                                &mut a,
+                                &mut warnings,
+                            );
+                        }
+                        angles.insert(side, a);
                         landmarks.insert(side, f);
                     }
                     Err(e) => warnings.push(format!("{side}: {e}")),
@@ -776,6 +828,9 @@ fn coordination_curve(
     })
 }
 
+// The stride's events, its force source, both sides' markers and angles, BW and the belt:
+// grouping them into a struct would only rename the same eight things.
+#[allow(clippy::too_many_arguments)]
 fn stride_metrics(
     st: &Stride,
     c: &Contact,

@@ -151,3 +151,50 @@ fn without_plates_the_pipeline_falls_back_to_marker_events() {
             && kin.metrics.vertical_peak1_bw.right.is_none()
     );
 }
+
+#[test]
+fn mapped_angle_channels_replace_the_marker_angles() {
+    use gaitlab_ingest::session::AngleMapping;
+    use gaitlab_ingest::trial::AngleChannel;
+    let (mut s, mut trial) = session();
+    // A hip channel the "file" carries: 10° + 30° sin(2π t), on the marker clock (60 Hz).
+    let m = trial.markers.as_ref().unwrap();
+    let values_deg = (0..m.frames())
+        .map(|i| {
+            [
+                10.0 + 30.0 * (2.0 * std::f64::consts::PI * m.time.time_s(i)).sin(),
+                0.0,
+                0.0,
+            ]
+        })
+        .collect();
+    trial.angles.push(AngleChannel {
+        label: "RHipAngles".into(),
+        time: m.time,
+        values_deg,
+    });
+    let map = AngleMapping {
+        hip: Some("RHipAngles".into()),
+        knee: Some("RKneeMissing".into()),
+        ankle: None,
+    };
+    s.config.lab.angles = Some([(Side::Right, map)].into_iter().collect());
+    let a = analyse(&s, &trial);
+    // Each stride (1.23 s) spans a whole 1 s period: its peak is the sine's 40°, less the
+    // 60 Hz sampling (≤ 30·(1 − cos(π/60)) = 0.04°) and the 6 Hz filter's gain at 1 Hz (≈ 1 − 1e-6).
+    let hip = a.metrics.peak_hip_flexion_deg.right.unwrap();
+    assert!((hip - 40.0).abs() < 0.1, "{hip}");
+    assert!(
+        a.warnings
+            .iter()
+            .any(|w| w.contains("RKneeMissing") && w.contains("marker-derived")),
+        "{:?}",
+        a.warnings
+    );
+    // The left side keeps its marker angles.
+    let without = analyse(&session().0, &session().1);
+    assert_eq!(
+        a.metrics.peak_hip_flexion_deg.left,
+        without.metrics.peak_hip_flexion_deg.left
+    );
+}

@@ -1229,6 +1229,7 @@ mod tests {
             },
         };
         Trial {
+            angles: Vec::new(),
             plates: vec![plate("left belt", 1.0), plate("right belt", -1.0 / 7.0)],
             wrenches: vec![WrenchStream {
                 label: "right".into(),

@@ -68,6 +68,22 @@ pub struct Lab {
     /// Column mapping for force-plate CSV files (absent: the default Bertec-style layout).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub force_csv: Option<ForceCsvColumns>,
+    /// Joint-angle channels the files carry (e.g. Plug-in Gait's `LKneeAngles`), used instead
+    /// of the marker-derived angles where given.
+    #[serde(skip_serializing_if = "Option::is_none", default)]
+    pub angles: Option<BTreeMap<Side, AngleMapping>>,
+}
+
+/// Which angle channels give a side's sagittal joint angles (their first component, degrees,
+/// flexion / dorsiflexion positive, as Plug-in Gait writes them).
+#[derive(Clone, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct AngleMapping {
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub hip: Option<String>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub knee: Option<String>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub ankle: Option<String>,
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -592,7 +608,11 @@ fn validate_subject(cx: &mut Ctx, t: &toml::Table) -> Option<Subject> {
 }
 
 fn validate_lab(cx: &mut Ctx, t: &toml::Table) -> Option<Lab> {
-    cx.unknown_keys(t, "lab", &["axes", "plates", "markers", "force_csv"]);
+    cx.unknown_keys(
+        t,
+        "lab",
+        &["axes", "plates", "markers", "force_csv", "angles"],
+    );
     let axes = cx.table(t, "lab", "axes").and_then(|a| {
         cx.unknown_keys(a, "lab.axes", &["x", "y", "z"]);
         let mut get = |k: &str| {
@@ -665,7 +685,43 @@ fn validate_lab(cx: &mut Ctx, t: &toml::Table) -> Option<Lab> {
             None
         }
     };
+    let angles = match t.get("angles") {
+        None => None,
+        Some(Value::Table(at)) => {
+            cx.unknown_keys(at, "lab.angles", &["left", "right"]);
+            let mut out = BTreeMap::new();
+            for side in Side::BOTH {
+                let path = format!("lab.angles.{side}");
+                match at.get(side.as_str()) {
+                    None => {}
+                    Some(Value::Table(st)) => {
+                        cx.unknown_keys(st, &path, &["hip", "knee", "ankle"]);
+                        out.insert(
+                            side,
+                            AngleMapping {
+                                hip: cx.string(st, &path, "hip", false),
+                                knee: cx.string(st, &path, "knee", false),
+                                ankle: cx.string(st, &path, "ankle", false),
+                            },
+                        );
+                    }
+                    Some(v) => {
+                        cx.report(&path, format!("expected a table, found {}", v.type_str()))
+                    }
+                }
+            }
+            Some(out)
+        }
+        Some(v) => {
+            cx.report(
+                "lab.angles",
+                format!("expected a table, found {}", v.type_str()),
+            );
+            None
+        }
+    };
     Some(Lab {
+        angles,
         axes: axes?,
         plates: plates?,
         markers: markers?,

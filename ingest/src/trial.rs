@@ -164,6 +164,17 @@ pub struct AnalogChannel {
     pub values: Vec<f64>,
 }
 
+/// A joint angle the exporting software computed and stored in the file (e.g. Plug-in Gait's
+/// `LKneeAngles` in a C3D), in the file's own three components and degrees: for Plug-in Gait
+/// the first is sagittal flexion (positive), then ab/adduction and rotation. Never axis-mapped
+/// or scaled; NaN in gaps.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct AngleChannel {
+    pub label: String,
+    pub time: TimeBase,
+    pub values_deg: Vec<[f64; 3]>,
+}
+
 /// An event the file carries (e.g. a foot strike marked in Nexus).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct FileEvent {
@@ -181,10 +192,17 @@ pub struct Trial {
     pub markers: Option<MarkerSet>,
     pub analogs: Vec<AnalogChannel>,
     pub events: Vec<FileEvent>,
+    /// Joint angles the file carries (C3D POINT:ANGLES); empty for most formats.
+    #[serde(default)]
+    pub angles: Vec<AngleChannel>,
 }
 
 impl Trial {
     pub fn analog(&self, label: &str) -> Option<&AnalogChannel> {
         self.analogs.iter().find(|a| a.label == label)
+    }
+
+    pub fn angle(&self, label: &str) -> Option<&AngleChannel> {
+        self.angles.iter().find(|a| a.label == label)
     }
 }

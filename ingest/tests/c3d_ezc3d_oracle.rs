@@ -61,6 +61,7 @@ fn trial() -> Trial {
         p
     };
     Trial {
+        angles: Vec::new(),
         plates: vec![plate("left", -0.26), plate("right", 0.26)],
         wrenches: Vec::new(),
         markers: Some(MarkerSet {

@@ -478,3 +478,42 @@ fn c3d_real_files_cut_or_corrupted_never_panic() {
         }
     }
 }
+
+/// Plug-in Gait's angle outputs (POINT:ANGLES) come out as angle channels in degrees, not as
+/// markers. Golden values read once with ezc3d 1.7.2: 12 angle points; LKneeAngles' first
+/// component max 58.050018 (427 valid frames), RHipAngles' max 52.972317.
+#[test]
+fn c3d_angle_points_are_angle_channels() {
+    let t = gaitlab_ingest::c3d::read(
+        &data("OMCS_GaitAnalysis/exampleOverground.c3d"),
+        &AxisMap::IDENTITY,
+    )
+    .unwrap();
+    assert_eq!(t.angles.len(), 12);
+    let m = t.markers.as_ref().unwrap();
+    assert!(
+        m.index_of("LKneeAngles").is_none(),
+        "angles are not markers"
+    );
+    let max = |label: &str| {
+        let a = t.angle(label).unwrap();
+        let x: Vec<f64> = a
+            .values_deg
+            .iter()
+            .map(|v| v[0])
+            .filter(|v| v.is_finite())
+            .collect();
+        (x.iter().copied().fold(f64::NEG_INFINITY, f64::max), x.len())
+    };
+    let (knee, n) = max("LKneeAngles");
+    assert!(
+        (knee - 58.050018310546875).abs() < 1e-9 && n == 427,
+        "{knee} {n}"
+    );
+    assert!((max("RHipAngles").0 - 52.97231674194336).abs() < 1e-9);
+    assert_eq!(
+        t.angle("LKneeAngles").unwrap().time,
+        m.time,
+        "angles share the point clock"
+    );
+}

@@ -6,8 +6,16 @@ use gaitlab_ingest::text::forcecsv::PlateGeometry;
 use std::path::{Path, PathBuf};
 
 fn inputs(target: &str) -> Vec<PathBuf> {
-    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/fuzz").join(target);
-    let mut v: Vec<PathBuf> = std::fs::read_dir(&dir).map(|d| d.map(|e| e.unwrap().path()).filter(|p| p.is_file()).collect()).unwrap_or_default();
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/data/fuzz")
+        .join(target);
+    let mut v: Vec<PathBuf> = std::fs::read_dir(&dir)
+        .map(|d| {
+            d.map(|e| e.unwrap().path())
+                .filter(|p| p.is_file())
+                .collect()
+        })
+        .unwrap_or_default();
     v.sort();
     v
 }
@@ -26,7 +34,12 @@ fn c3d_crashes_are_errors_now() {
 #[test]
 fn text_and_mcap_crashes_are_errors_now() {
     let g = PlateGeometry {
-        corners_m: [[0.25, 0.25, 0.0], [-0.25, 0.25, 0.0], [-0.25, -0.25, 0.0], [0.25, -0.25, 0.0]],
+        corners_m: [
+            [0.25, 0.25, 0.0],
+            [-0.25, 0.25, 0.0],
+            [-0.25, -0.25, 0.0],
+            [0.25, -0.25, 0.0],
+        ],
         origin_m: [0.0, 0.0, 0.04],
     };
     let tmp = tempfile::tempdir().unwrap();

@@ -139,6 +139,26 @@ fn config_round_trips_through_toml() {
 }
 
 #[test]
+fn angle_channel_mapping_is_optional_and_checked() {
+    let with = good_with_geometry().replace(
+        "[lab.markers.right]",
+        "[lab.angles.left]\nhip = \"LHipAngles\"\nknee = \"LKneeAngles\"\n\n[lab.markers.right]",
+    );
+    let d = session(&with, &["Baseline.c3d", "PA.trc", "PA_forces.csv.gz"]);
+    let s = load_session(d.path()).unwrap();
+    let a = s.config.lab.angles.unwrap();
+    assert_eq!(a[&Side::Left].knee.as_deref(), Some("LKneeAngles"));
+    assert_eq!(a[&Side::Left].ankle, None);
+    let bad = with.replace("knee = \"LKneeAngles\"", "kneee = \"LKneeAngles\"");
+    let d = session(&bad, &["Baseline.c3d", "PA.trc", "PA_forces.csv.gz"]);
+    assert!(has(
+        &problems(d.path()),
+        "lab.angles.left.kneee",
+        "unknown field"
+    ));
+}
+
+#[test]
 fn missing_session_toml() {
     let d = tempfile::tempdir().unwrap();
     let e = load_session(d.path()).unwrap_err();

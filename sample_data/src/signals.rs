@@ -326,6 +326,7 @@ pub fn record(subject: &SubjectSpec, walker: &Walker, rng: &mut impl Rng) -> Rec
             markers: Some(markers),
             analogs: vec![belt],
             events: Vec::new(),
+            angles: Vec::new(),
         },
         gaps,
     }

@@ -267,6 +267,7 @@ pub fn session_config(subject: &SubjectSpec, trials: Vec<TrialConfig>) -> Sessio
             plates,
             markers,
             force_csv: None,
+            angles: None,
         },
         trials,
     }

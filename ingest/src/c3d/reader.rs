@@ -15,7 +15,7 @@ use super::params::Parameters;
 use super::plates;
 use super::{C3dError, C3dInfo};
 use crate::frame::AxisMap;
-use crate::trial::{AnalogChannel, FileEvent, MarkerSet, Side, TimeBase, Trial};
+use crate::trial::{AnalogChannel, AngleChannel, FileEvent, MarkerSet, Side, TimeBase, Trial};
 
 /// Everything needed to decode the data section, derived from the header and parameters.
 pub struct Layout {
@@ -434,13 +434,26 @@ pub fn read_trial(bytes: &[u8], file: &str, axes: &AxisMap) -> Result<Trial, C3d
         first_time_s: l.first_time_s(),
     };
 
+    // Points POINT:ANGLES names are joint angles in degrees, not positions: they are kept raw.
+    let angle_labels = l
+        .params
+        .strings_multi("POINT", "ANGLES")
+        .unwrap_or_default();
+    let is_angle: Vec<bool> = l
+        .point_labels
+        .iter()
+        .map(|p| angle_labels.iter().any(|a| a.trim() == p.trim()))
+        .collect();
+    let mut raw_angles: Vec<Vec<[f64; 3]>> = vec![Vec::new(); l.points];
     let mut positions = vec![Vec::with_capacity(l.frames); l.points];
     let n_analog = l.frames * l.samples_per_frame;
     let mut analog: Vec<Vec<f64>> = vec![Vec::with_capacity(n_analog); l.channels];
     let word = if l.float { 4 } else { 2 };
     // The layout checked that the data section fits in the buffer; a file with no frames may
     // name a data block past its end (found by fuzzing), which is then simply empty.
-    let data = bytes.get(l.data_offset..l.data_offset + l.frames * l.frame_bytes).unwrap_or(&[]);
+    let data = bytes
+        .get(l.data_offset..l.data_offset + l.frames * l.frame_bytes)
+        .unwrap_or(&[]);
     let value = |chunk: &[u8]| -> f64 {
         if l.float {
             p.f32_from([chunk[0], chunk[1], chunk[2], chunk[3]]) as f64
@@ -467,6 +480,13 @@ pub fn read_trial(bytes: &[u8], file: &str, axes: &AxisMap) -> Result<Trial, C3d
             // The residual word: negative means "not valid" whatever the coordinates say. In
             // float files it is a float holding the integer word, whose sign is the float's.
             let residual = if l.float { w[3] } else { int_word(&pt[6..8]) };
+            if is_angle[k] {
+                raw_angles[k].push(if residual < 0.0 {
+                    [f64::NAN; 3]
+                } else {
+                    [w[0], w[1], w[2]]
+                });
+            }
             let v = if residual < 0.0 {
                 [f64::NAN; 3]
             } else {
@@ -496,11 +516,31 @@ pub fn read_trial(bytes: &[u8], file: &str, axes: &AxisMap) -> Result<Trial, C3d
             values,
         })
         .collect();
+    let angles = raw_angles
+        .into_iter()
+        .enumerate()
+        .filter(|(k, _)| is_angle[*k])
+        .map(|(k, values_deg)| AngleChannel {
+            label: l.point_labels[k].clone(),
+            time,
+            values_deg,
+        })
+        .collect();
+    // Angle points are not marker positions; every other point is kept in file order.
+    let (labels, positions_m): (Vec<String>, Vec<Vec<[f64; 3]>>) = l
+        .point_labels
+        .iter()
+        .cloned()
+        .zip(positions)
+        .zip(&is_angle)
+        .filter(|(_, a)| !**a)
+        .map(|(p, _)| p)
+        .unzip();
     let markers = if l.points > 0 {
         Some(MarkerSet {
             time,
-            labels: l.point_labels.clone(),
-            positions_m: positions,
+            labels,
+            positions_m,
         })
     } else {
         None
@@ -511,5 +551,6 @@ pub fn read_trial(bytes: &[u8], file: &str, axes: &AxisMap) -> Result<Trial, C3d
         markers,
         analogs,
         events: read_events(&l),
+        angles,
     })
 }

@@ -86,6 +86,7 @@ fn sample_trial() -> Trial {
         })
         .collect();
     Trial {
+        angles: Vec::new(),
         plates: vec![plate("left belt", -0.25), plate("right belt", 0.27)],
         wrenches: Vec::new(),
         markers: Some(MarkerSet {
