@@ -576,6 +576,140 @@ pub fn write<W: Write + Seek>(trial: &Trial, out: W) -> Result<(), McapError> {
 // ---------------------------------------------------------------------------------------------
 // Record scanning
 
+/// Checks every length-prefixed field of a record against the bytes the record actually has.
+///
+/// mcap 0.26 parses records with binrw, which reserves a string's or byte array's length as the
+/// file states it before reading, so one corrupt u32 makes a multi-gigabyte allocation (found by
+/// fuzzing, ingest/fuzz/README.md). Walking the fields first keeps every allocation within the
+/// file's size. Layouts: the MCAP specification's record definitions.
+fn check_lengths(op: u8, body: &[u8]) -> Result<(), String> {
+    struct Cur<'a> {
+        b: &'a [u8],
+        at: usize,
+    }
+    impl Cur<'_> {
+        fn skip(&mut self, n: usize, what: &str) -> Result<(), String> {
+            if self.b.len() - self.at < n {
+                return Err(format!(
+                    "{what} needs {n} bytes, {} remain",
+                    self.b.len() - self.at
+                ));
+            }
+            self.at += n;
+            Ok(())
+        }
+        fn u32(&mut self, what: &str) -> Result<usize, String> {
+            let at = self.at;
+            self.skip(4, what)?;
+            Ok(
+                u32::from_le_bytes([self.b[at], self.b[at + 1], self.b[at + 2], self.b[at + 3]])
+                    as usize,
+            )
+        }
+        fn u64(&mut self, what: &str) -> Result<u64, String> {
+            let at = self.at;
+            self.skip(8, what)?;
+            let mut a = [0u8; 8];
+            a.copy_from_slice(&self.b[at..at + 8]);
+            Ok(u64::from_le_bytes(a))
+        }
+        /// A u32-length-prefixed string or byte array.
+        fn string(&mut self, what: &str) -> Result<(), String> {
+            let n = self.u32(what)?;
+            self.skip(n, what)
+        }
+        /// A u32-byte-length map of string → string.
+        fn string_map(&mut self, what: &str) -> Result<(), String> {
+            let n = self.u32(what)?;
+            let end = self
+                .at
+                .checked_add(n)
+                .filter(|e| *e <= self.b.len())
+                .ok_or(format!("{what} of {n} bytes overruns the record"))?;
+            let mut inner = Cur {
+                b: &self.b[..end],
+                at: self.at,
+            };
+            while inner.at < end {
+                inner.string(what)?;
+                inner.string(what)?;
+            }
+            self.at = end;
+            Ok(())
+        }
+        /// A u32-byte-length array of fixed-size entries.
+        fn fixed_array(&mut self, what: &str) -> Result<(), String> {
+            let n = self.u32(what)?;
+            self.skip(n, what)
+        }
+    }
+    let mut c = Cur { b: body, at: 0 };
+    match op {
+        0x01 => {
+            c.string("header profile")?;
+            c.string("header library")?;
+        }
+        0x03 => {
+            c.skip(2, "schema id")?;
+            c.string("schema name")?;
+            c.string("schema encoding")?;
+            c.string("schema data")?;
+        }
+        0x04 => {
+            c.skip(4, "channel ids")?;
+            c.string("channel topic")?;
+            c.string("channel message encoding")?;
+            c.string_map("channel metadata")?;
+        }
+        0x06 => {
+            c.skip(28, "chunk header")?;
+            c.string("chunk compression")?;
+            let n = c.u64("chunk records length")?;
+            if n > (body.len() - c.at) as u64 {
+                return Err(format!("chunk records of {n} bytes overrun the record"));
+            }
+        }
+        0x07 => {
+            c.skip(2, "message index channel")?;
+            c.fixed_array("message index records")?;
+        }
+        0x08 => {
+            c.skip(32, "chunk index offsets")?;
+            c.fixed_array("chunk index message index offsets")?;
+            c.skip(8, "chunk index message index length")?;
+            c.string("chunk index compression")?;
+        }
+        0x09 => {
+            c.skip(16, "attachment times")?;
+            c.string("attachment name")?;
+            c.string("attachment media type")?;
+            let n = c.u64("attachment data length")?;
+            if n > (body.len() - c.at) as u64 {
+                return Err(format!("attachment data of {n} bytes overruns the record"));
+            }
+        }
+        0x0A => {
+            c.skip(40, "attachment index fields")?;
+            c.string("attachment index name")?;
+            c.string("attachment index media type")?;
+        }
+        0x0B => {
+            c.skip(42, "statistics counts and times")?;
+            c.fixed_array("statistics channel message counts")?;
+        }
+        0x0C => {
+            c.string("metadata name")?;
+            c.string_map("metadata")?;
+        }
+        0x0D => {
+            c.skip(16, "metadata index offsets")?;
+            c.string("metadata index name")?;
+        }
+        _ => {}
+    }
+    Ok(())
+}
+
 /// Walks the file's records, unpacking chunks; calls `f(offset, record)` with the byte offset of
 /// the record (or of the chunk holding it).
 fn scan(
@@ -628,6 +762,11 @@ fn scan(
             what,
             source,
         };
+        check_lengths(op, body).map_err(|what| McapError::Unexpected {
+            path: path.to_path_buf(),
+            offset: off as u64,
+            what: format!("record (opcode {op:#04x}): {what}"),
+        })?;
         let record = mcap::parse_record(op, body)
             .map_err(|e| corrupt(format!("record (opcode {op:#04x})"), e))?;
         if first && !matches!(record, Record::Header(_)) {
@@ -679,6 +818,13 @@ fn scan(
                             rest = &rest[n..];
                         }
                         mcap::sans_io::LinearReadEvent::Record { data, opcode } => {
+                            check_lengths(opcode, data).map_err(|what| McapError::Unexpected {
+                                path: path.to_path_buf(),
+                                offset: off as u64,
+                                what: format!(
+                                    "record (opcode {opcode:#04x}) inside the chunk: {what}"
+                                ),
+                            })?;
                             let inner = mcap::parse_record(opcode, data)
                                 .map_err(|e| {
                                     corrupt(

@@ -56,4 +56,17 @@ fn text_and_mcap_crashes_are_errors_now() {
         let _ = gaitlab_ingest::mcap_io::read(&f);
         let _ = gaitlab_ingest::mcap_io::list_channels(&f);
     }
+    // The out-of-memory input: a string length of ≈ 2.9 GB inside a record of a few bytes is
+    // refused before mcap's parser would reserve it.
+    let oom: Vec<PathBuf> = inputs("mcap")
+        .into_iter()
+        .filter(|p| p.file_name().unwrap().to_string_lossy().starts_with("oom-"))
+        .collect();
+    assert!(!oom.is_empty());
+    for f in oom {
+        let e = gaitlab_ingest::mcap_io::list_channels(&f)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("overrun") || e.contains("needs"), "{e}");
+    }
 }
