@@ -28,6 +28,13 @@ fn c3d_crashes_are_errors_now() {
         let bytes = std::fs::read(&f).unwrap();
         let _ = gaitlab_ingest::c3d::read_bytes(&bytes, "fuzz.c3d", &AxisMap::IDENTITY);
         let _ = gaitlab_ingest::c3d::info_bytes(&bytes, "fuzz.c3d");
+        if f.file_name().unwrap().to_string_lossy().starts_with("oom-") {
+            // No points or channels but a huge frame count: read as the empty trial it is,
+            // without reserving memory for frames that hold nothing.
+            let t =
+                gaitlab_ingest::c3d::read_bytes(&bytes, "fuzz.c3d", &AxisMap::IDENTITY).unwrap();
+            assert!(t.markers.is_none() && t.analogs.is_empty() && t.plates.is_empty());
+        }
     }
 }
 

@@ -444,9 +444,30 @@ pub fn read_trial(bytes: &[u8], file: &str, axes: &AxisMap) -> Result<Trial, C3d
         .iter()
         .map(|p| angle_labels.iter().any(|a| a.trim() == p.trim()))
         .collect();
+    // Every point and channel has a label in the parameter section, so a count larger than the
+    // file is corrupt; without this a file with no samples per frame could ask for billions of
+    // empty channels (found by fuzzing).
+    if l.points > bytes.len() || l.channels > bytes.len() {
+        return Err(C3dError::Format {
+            file: file.to_string(),
+            offset: 0,
+            expected: format!(
+                "at most {} points and analog channels (the file's size)",
+                bytes.len()
+            ),
+            found: format!("{} points, {} channels", l.points, l.channels),
+        });
+    }
     let mut raw_angles: Vec<Vec<[f64; 3]>> = vec![Vec::new(); l.points];
-    let mut positions = vec![Vec::with_capacity(l.frames); l.points];
-    let n_analog = l.frames * l.samples_per_frame;
+    // `vec![v; n]` builds `v` even for n = 0, so the capacities are taken only for what exists:
+    // a file with no points or channels may claim any number of (empty) frames (found by fuzzing).
+    let point_capacity = if l.points > 0 { l.frames } else { 0 };
+    let mut positions = vec![Vec::with_capacity(point_capacity); l.points];
+    let n_analog = if l.channels > 0 {
+        l.frames * l.samples_per_frame
+    } else {
+        0
+    };
     let mut analog: Vec<Vec<f64>> = vec![Vec::with_capacity(n_analog); l.channels];
     let word = if l.float { 4 } else { 2 };
     // The layout checked that the data section fits in the buffer; a file with no frames may
