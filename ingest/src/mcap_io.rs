@@ -663,10 +663,36 @@ fn check_lengths(op: u8, body: &[u8]) -> Result<(), String> {
         }
         0x06 => {
             c.skip(28, "chunk header")?;
-            c.string("chunk compression")?;
+            let clen = c.u32("chunk compression")?;
+            c.skip(clen, "chunk compression")?;
+            let uncompressed = clen == 0;
             let n = c.u64("chunk records length")?;
             if n > (body.len() - c.at) as u64 {
                 return Err(format!("chunk records of {n} bytes overrun the record"));
+            }
+            // An uncompressed chunk's records are the file's own bytes: each must fit in the
+            // chunk (mcap's reader subtracts their lengths from what remains without checking,
+            // which overflows on a corrupt length — found by fuzzing).
+            if uncompressed {
+                let mut r = &body[c.at..c.at + n as usize];
+                while !r.is_empty() {
+                    if r.len() < 9 {
+                        return Err(format!(
+                            "a record header inside the chunk needs 9 bytes, {} remain",
+                            r.len()
+                        ));
+                    }
+                    let mut lb = [0u8; 8];
+                    lb.copy_from_slice(&r[1..9]);
+                    let len = u64::from_le_bytes(lb);
+                    if len > (r.len() - 9) as u64 {
+                        return Err(format!(
+                            "a record of {len} bytes inside the chunk overruns it"
+                        ));
+                    }
+                    check_lengths(r[0], &r[9..9 + len as usize])?;
+                    r = &r[9 + len as usize..];
+                }
             }
         }
         0x07 => {
