@@ -3,7 +3,9 @@
 //!
 //! - `filter_csv_1e6_rows`: `gaitlab filter` on a 10⁶-row, 3-column CSV (the Analysis issue's
 //!   target: at most half the time of numpy loadtxt + scipy filtfilt + savetxt);
-//! - `process_one_session`: `gaitlab process` of one bundled 5-trial session (target < 1 s).
+//! - `process_one_session`: `gaitlab process` of one bundled 5-trial session (target < 1 s);
+//! - `run_all_sample_data`: `gaitlab run sample_data --force` (process + report of every bundled
+//!   session; the Reports issue's target without fitting: ≤ 10 s).
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -73,6 +75,26 @@ fn process_one_session(b: divan::Bencher) {
                 out.path().to_str().unwrap(),
             ])
             .stdout(std::process::Stdio::null())
+            .status()
+            .unwrap();
+        assert!(st.success());
+    });
+}
+
+#[divan::bench(sample_count = 5)]
+fn run_all_sample_data(b: divan::Bencher) {
+    let data = Path::new(env!("CARGO_MANIFEST_DIR")).join("../sample_data");
+    let out = tempfile::tempdir().unwrap();
+    b.bench(|| {
+        let st = Command::new(bin())
+            .args([
+                "run",
+                data.to_str().unwrap(),
+                "--out",
+                out.path().to_str().unwrap(),
+                "--force",
+                "--quiet",
+            ])
             .status()
             .unwrap();
         assert!(st.success());
