@@ -710,8 +710,11 @@ fn check_lengths(op: u8, body: &[u8]) -> Result<(), String> {
             c.string("attachment name")?;
             c.string("attachment media type")?;
             let n = c.u64("attachment data length")?;
-            if n > (body.len() - c.at) as u64 {
-                return Err(format!("attachment data of {n} bytes overruns the record"));
+            // The data, then a 4-byte CRC.
+            if n.saturating_add(4) > (body.len() - c.at) as u64 {
+                return Err(format!(
+                    "attachment data of {n} bytes and its CRC overrun the record"
+                ));
             }
         }
         0x0A => {
@@ -793,8 +796,18 @@ fn scan(
             offset: off as u64,
             what: format!("record (opcode {op:#04x}): {what}"),
         })?;
-        let record = mcap::parse_record(op, body)
-            .map_err(|e| corrupt(format!("record (opcode {op:#04x})"), e))?;
+        // Belt and braces: mcap's parser has panicked on malformed records (found by fuzzing,
+        // ingest/fuzz/README.md); whatever check_lengths misses becomes an error, not a crash.
+        let parsed = std::panic::catch_unwind(|| mcap::parse_record(op, body)).map_err(|_| {
+            McapError::Unexpected {
+                path: path.to_path_buf(),
+                offset: off as u64,
+                what: format!(
+                    "a malformed record (opcode {op:#04x}) that the MCAP parser could not read"
+                ),
+            }
+        })?;
+        let record = parsed.map_err(|e| corrupt(format!("record (opcode {op:#04x})"), e))?;
         if first && !matches!(record, Record::Header(_)) {
             return Err(McapError::Unexpected {
                 path: path.to_path_buf(),
