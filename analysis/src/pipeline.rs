@@ -145,6 +145,8 @@ pub struct SideCycles {
     pub hip_flexion_deg: MeanCycle,
     pub knee_flexion_deg: MeanCycle,
     pub ankle_dorsiflexion_deg: MeanCycle,
+    /// θ over the stance (0–100 % of heel strike to toe-off, not of the stride), deg.
+    pub theta_stance_deg: MeanCycle,
 }
 
 /// Everything the analysis of one trial gives.
@@ -659,6 +661,7 @@ pub fn analyse_trial(
         let mut hip_c = Vec::new();
         let mut knee_c = Vec::new();
         let mut ankle_c = Vec::new();
+        let mut theta_c = Vec::new();
         for st in &set.used {
             let c = &contacts[st.contact];
             let src = srcs.get(c.plate);
@@ -692,6 +695,33 @@ pub fn analyse_trial(
                     .map(|x| x / bw),
                 );
             }
+            if let (Some(src), Some(l)) = (src, landmarks.get(&side)) {
+                // θ at every plate sample of the stance, then on 101 points of the stance.
+                let (hx, hy): (Vec<f64>, Vec<f64>) = l.hip.iter().map(|p| (p[0], p[1])).unzip();
+                let hip = Trajectory {
+                    time: &l.time,
+                    x_m: &hx,
+                    y_m: &hy,
+                };
+                let c = &contacts[st.contact];
+                let end = c.end_index.min(src.cop.len());
+                if end > c.start_index + 1 {
+                    let tb = TimeBase {
+                        rate_hz: src.time.rate_hz,
+                        first_time_s: src.time.time_s(c.start_index),
+                    };
+                    let th: Vec<f64> = (c.start_index..end)
+                        .map(|i| theta(src.cop[i], hip.at(src.time.time_s(i))).to_degrees())
+                        .collect();
+                    // From the first to the last loaded sample (the 20 N crossings lie between samples).
+                    theta_c.push(normalise(
+                        &th,
+                        &tb,
+                        tb.first_time_s,
+                        src.time.time_s(end - 1),
+                    ));
+                }
+            }
             if let (Some(a), Some(l)) = (angles.get(&side), landmarks.get(&side)) {
                 let deg = |v: &[f64]| {
                     normalise(v, &l.time, st.heel_strike_s, st.next_heel_strike_s)
@@ -711,6 +741,7 @@ pub fn analyse_trial(
                     hip_flexion_deg: mean_cycle(&hip_c),
                     knee_flexion_deg: mean_cycle(&knee_c),
                     ankle_dorsiflexion_deg: mean_cycle(&ankle_c),
+                    theta_stance_deg: mean_cycle(&theta_c),
                 },
             );
         } else {

@@ -70,6 +70,22 @@ fn opensim_subject01_gives_plausible_metrics() {
         // Step length ≈ speed × step time on a treadmill.
         within("step length", m.step_length_m.get(side), 0.55, 0.80);
     }
+    // θ over stance runs from positive (hip behind the heel) to negative (hip ahead of the toe),
+    // decreasing through the stance (thesis §3.4: a monotonic progression variable).
+    for side in Side::BOTH {
+        let th = &a.cycles[&side].theta_stance_deg.mean;
+        assert!(
+            th[0] > 5.0 && th[100] < -5.0,
+            "{side}: θ {} → {}",
+            th[0],
+            th[100]
+        );
+        let rising = th.windows(2).filter(|w| w[1] > w[0] + 0.05).count();
+        assert!(
+            rising <= 5,
+            "{side}: θ not decreasing through stance ({rising} rises)"
+        );
+    }
     // Belt 1.125 m/s plus the pelvis's slow backward drift (about −8 mm/s per PROVENANCE.md).
     within("speed", m.speed_m_s, 1.10, 1.125);
     // The only warning: the markers cover the first 2.5 s of the 15 s of reactions.

@@ -87,8 +87,9 @@ fn run_reports_every_good_session_and_the_cause_of_every_broken_one() {
             .unwrap()
             .map(|e| e.unwrap().path())
             .collect();
-        // Per trial GRF + angles; per session metrics, I_EPO–speed and coordination.
-        assert_eq!(pngs.len(), 2 * trials + 3, "{id}: {pngs:?}");
+        // Per trial GRF + angles + θ over stance; per session metrics, I_EPO–speed and
+        // coordination.
+        assert_eq!(pngs.len(), 3 * trials + 3, "{id}: {pngs:?}");
         for p in &pngs {
             let (w, h) = png_size(&fs::read(p).unwrap());
             assert!(

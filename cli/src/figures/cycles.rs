@@ -13,6 +13,8 @@ use plotters::prelude::*;
 /// whether 0 must be inside the y range.
 struct Panel {
     caption: &'static str,
+    /// The x axis: the gait cycle, or (θ) the stance alone.
+    x_desc: &'static str,
     y_desc: &'static str,
     curve: fn(&SideCycles) -> &MeanCycle,
     zero: bool,
@@ -21,12 +23,14 @@ struct Panel {
 const GRF: [Panel; 2] = [
     Panel {
         caption: "Vertical",
+        x_desc: CYCLE,
         y_desc: "Vertical GRF (BW)",
         curve: |c| &c.vertical_grf_bw,
         zero: true,
     },
     Panel {
         caption: "Anterior–posterior (+ forward)",
+        x_desc: CYCLE,
         y_desc: "AP GRF (BW)",
         curve: |c| &c.ap_grf_bw,
         zero: true,
@@ -36,23 +40,50 @@ const GRF: [Panel; 2] = [
 const ANGLES: [Panel; 3] = [
     Panel {
         caption: "Hip (+ flexion)",
+        x_desc: CYCLE,
         y_desc: "Hip flexion (deg)",
         curve: |c| &c.hip_flexion_deg,
         zero: false,
     },
     Panel {
         caption: "Knee (+ flexion)",
+        x_desc: CYCLE,
         y_desc: "Knee flexion (deg)",
         curve: |c| &c.knee_flexion_deg,
         zero: false,
     },
     Panel {
         caption: "Ankle (+ dorsiflexion)",
+        x_desc: CYCLE,
         y_desc: "Ankle dorsiflexion (deg)",
         curve: |c| &c.ankle_dorsiflexion_deg,
         zero: false,
     },
 ];
+
+const CYCLE: &str = "Gait cycle (%)";
+
+const THETA: [Panel; 1] = [Panel {
+    caption: "θ: vertical to the CoP → hip line (right-hand rule about +z)",
+    x_desc: "Stance (%)",
+    y_desc: "θ (deg)",
+    curve: |c| &c.theta_stance_deg,
+    zero: true,
+}];
+
+/// θ over stance of one trial (thesis §3.4).
+pub fn theta(session: &str, trial: &str, a: &TrialAnalysis, file: &str) -> DrawResult<Made> {
+    let title = format!("{session} · {trial}: gait-progression angle θ over stance, mean ± SD");
+    if !has_data(a, &THETA) {
+        return Ok(Made::Omitted(Omitted {
+            title,
+            reason: "no θ: it needs both a force plate (CoP) and the hip marker (see the warnings)"
+                .into(),
+        }));
+    }
+    let caption = "θ, the angle between the vertical and the line from the stance foot's CoP to the stance-side hip (thesis §3.4),                    signed by the right-hand rule about the lab's +z (right) axis: positive while the hip is behind the CoP, negative                    at push-off; over the stance (0 % = first loaded sample, 100 % = last); line = mean over the used strides, band = ± 1 SD.";
+    draw(title, caption, file, 800, a, &THETA)
+}
 
 fn has_data(a: &TrialAnalysis, panels: &[Panel]) -> bool {
     a.cycles.values().any(|c| {
@@ -142,7 +173,7 @@ fn draw(
             let mut chart = style::build_chart(area, p.caption, 0f64..100f64, y)?;
             style::draw_mesh(
                 &mut chart,
-                "Gait cycle (%)",
+                p.x_desc,
                 p.y_desc,
                 11,
                 Some(&|v: &f64| format!("{v:.0}")),

@@ -120,6 +120,10 @@ pub fn session_figures(
                     &format!("{stem}_angles"),
                     cycles::angles(id, name, a, &format!("{stem}_angles.png")),
                 )?,
+                named(
+                    &format!("{stem}_theta"),
+                    cycles::theta(id, name, a, &format!("{stem}_theta.png")),
+                )?,
             ],
         });
     }
