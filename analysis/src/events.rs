@@ -181,8 +181,9 @@ pub fn detect_contacts(
     contacts
 }
 
-fn median(mut v: Vec<f64>) -> Option<f64> {
-    v.retain(|x| x.is_finite());
+/// The median of the finite values (NaN skipped); `None` when there are none.
+pub(crate) fn median(v: &[f64]) -> Option<f64> {
+    let mut v: Vec<f64> = v.iter().copied().filter(|x| x.is_finite()).collect();
     if v.is_empty() {
         return None;
     }
@@ -198,11 +199,11 @@ fn median(mut v: Vec<f64>) -> Option<f64> {
 /// The median duration of the complete (uncut) contacts.
 pub fn median_stance_s(contacts: &[Contact]) -> Option<f64> {
     median(
-        contacts
+        &contacts
             .iter()
             .filter(|c| !c.starts_cut && !c.ends_cut)
             .map(Contact::duration_s)
-            .collect(),
+            .collect::<Vec<_>>(),
     )
 }
 

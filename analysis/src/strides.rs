@@ -16,7 +16,7 @@
 //! [heel strike, next heel strike] intersects C (two on each side for one cross-over), which is
 //! the definition the sample data's truth uses.
 
-use crate::events::{Contact, EventSettings};
+use crate::events::{Contact, EventSettings, median};
 use gaitlab_ingest::trial::{Side, TimeBase};
 use serde::Serialize;
 
@@ -82,20 +82,6 @@ impl StrideSet {
     pub fn rejected_count(&self) -> usize {
         self.rejected.iter().map(|r| r.strides).sum()
     }
-}
-
-fn median(v: &[f64]) -> Option<f64> {
-    let mut v: Vec<f64> = v.iter().copied().filter(|x| x.is_finite()).collect();
-    if v.is_empty() {
-        return None;
-    }
-    v.sort_by(f64::total_cmp);
-    let m = v.len() / 2;
-    Some(if v.len() % 2 == 1 {
-        v[m]
-    } else {
-        0.5 * (v[m - 1] + v[m])
-    })
 }
 
 /// Length of the overlap of [a0, a1] and [b0, b1].
