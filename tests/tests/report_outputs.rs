@@ -133,7 +133,7 @@ fn run_reports_every_good_session_and_the_cause_of_every_broken_one() {
                 "{id}: the report lacks {heading:?}"
             );
         }
-        // Stages that do not exist yet have no section (no placeholders).
+        // Stages that do not exist yet have no section at all.
         for absent in ["Fit residuals", "Controller parameters", "TODO"] {
             assert!(
                 !page.text.contains(absent),

@@ -189,7 +189,7 @@ pub fn inspect(path: &Path) -> Result<Inspection, String> {
             },
         ),
         FileRole::ForceCsv => {
-            notes.push("force CSVs carry no plate geometry: corners and origin shown are placeholders (session.toml gives them)".into());
+            notes.push("force CSVs carry no plate geometry: the corners and origin shown are a 0.5 m square at the origin, not the lab's (session.toml gives those)".into());
             ("force-csv", read_force_csv(path)?)
         }
         FileRole::Mcap => {

@@ -338,7 +338,7 @@ impl Domain<NX> for BipedDomain<'_> {
             let ev = self.eval(y);
             self.guard_from(j, y, &ev)
         } else {
-            // geometric guards do not need the dynamics; pass a placeholder evaluation
+            // geometric guards do not need the dynamics; they get a default (unused) evaluation
             self.guard_geometric(j, y)
         }
     }
