@@ -488,16 +488,16 @@ pub fn read_trial(bytes: &[u8], file: &str, axes: &AxisMap) -> Result<Trial, C3d
     for frame in data.chunks_exact(l.frame_bytes.max(1)).take(l.frames) {
         let (pts, an) = frame.split_at(l.points * 4 * word);
         for (k, pt) in pts.chunks_exact(4 * word).enumerate() {
-            let w: Vec<f64> = pt
-                .chunks_exact(word)
-                .map(|c| {
-                    if l.float {
-                        value(c)
-                    } else {
-                        int_word(c) * l.point_scale
-                    }
-                })
-                .collect();
+            // Four words per point (x, y, z, residual), decoded into a stack array: this loop
+            // runs points × frames times, so it must not allocate.
+            let mut w = [0.0f64; 4];
+            for (wi, c) in w.iter_mut().zip(pt.chunks_exact(word)) {
+                *wi = if l.float {
+                    value(c)
+                } else {
+                    int_word(c) * l.point_scale
+                };
+            }
             // The residual word: negative means "not valid" whatever the coordinates say. In
             // float files it is a float holding the integer word, whose sign is the float's.
             let residual = if l.float { w[3] } else { int_word(&pt[6..8]) };
