@@ -408,6 +408,38 @@ struct PhaseOut {
 }
 
 impl<'a> Simulator<'a> {
+    /// The contact checks on a touchdown's foot impulse (tangential, normal): a pulling
+    /// (negative) normal impulse, or one outside the friction cone. `None` when the checks are
+    /// off or the impulse is admissible.
+    fn impulse_violation(&self, impulse: [f64; 2], unassisted: bool) -> Option<FailureKind> {
+        if !self.opts.contact_checks {
+            return None;
+        }
+        if impulse[1] < 0.0 {
+            Some(FailureKind::NegativeNormalGrf { unassisted })
+        } else if impulse[0].abs() > self.dy.params.friction_mu * impulse[1] {
+            Some(FailureKind::FrictionViolated { unassisted })
+        } else {
+            None
+        }
+    }
+
+    /// The double-stance domain after a touchdown (`trailing_unassisted`: DS1).
+    fn double_stance(&self, toes: Toes, trailing_unassisted: bool) -> BipedDomain<'a> {
+        BipedDomain {
+            dy: self.dy,
+            mode: Mode::DoubleStance,
+            toes,
+            ctrl: self.ctrl,
+            swing: None,
+            trailing_unassisted,
+            held: [0.0; 3],
+            held_error: None,
+            cache: Default::default(),
+            contact_checks: self.opts.contact_checks,
+        }
+    }
+
     /// New simulator.
     pub fn new(dy: &'a Dynamics, ctrl: &'a Controller, opts: RunOptions) -> Self {
         Self { dy, ctrl, opts }
@@ -601,36 +633,12 @@ impl<'a> Simulator<'a> {
                 ai.t,
                 PhaseName::AS,
             ))?;
-            if self.opts.contact_checks && imp.foot_impulse[1] < 0.0 {
-                return Err(fail_at(
-                    FailureKind::NegativeNormalGrf { unassisted: false },
-                    ai.t,
-                    PhaseName::AS,
-                ));
-            }
-            if self.opts.contact_checks
-                && imp.foot_impulse[0].abs() > p.friction_mu * imp.foot_impulse[1]
-            {
-                return Err(fail_at(
-                    FailureKind::FrictionViolated { unassisted: false },
-                    ai.t,
-                    PhaseName::AS,
-                ));
+            if let Some(kind) = self.impulse_violation(imp.foot_impulse, false) {
+                return Err(fail_at(kind, ai.t, PhaseName::AS));
             }
             let (toes1, qds, qdds) = as_to_ds(&toes, &q1, &imp.qd_plus, foot[0]);
             toes = toes1;
-            let mut dom = BipedDomain {
-                dy: self.dy,
-                mode: Mode::DoubleStance,
-                toes,
-                ctrl: self.ctrl,
-                swing: None,
-                trailing_unassisted: true,
-                held: [0.0; 3],
-                held_error: None,
-                cache: Default::default(),
-                contact_checks: self.opts.contact_checks,
-            };
+            let mut dom = self.double_stance(toes, true);
             if self.opts.contact_checks
                 && dom.leading_leg_acceleration(&pack(&qds, &qdds, &extra)) > 0.0
             {
@@ -731,36 +739,12 @@ impl<'a> Simulator<'a> {
                 ui.t,
                 PhaseName::US,
             ))?;
-            if self.opts.contact_checks && imp.foot_impulse[1] < 0.0 {
-                return Err(fail_at(
-                    FailureKind::NegativeNormalGrf { unassisted: true },
-                    ui.t,
-                    PhaseName::US,
-                ));
-            }
-            if self.opts.contact_checks
-                && imp.foot_impulse[0].abs() > p.friction_mu * imp.foot_impulse[1]
-            {
-                return Err(fail_at(
-                    FailureKind::FrictionViolated { unassisted: true },
-                    ui.t,
-                    PhaseName::US,
-                ));
+            if let Some(kind) = self.impulse_violation(imp.foot_impulse, true) {
+                return Err(fail_at(kind, ui.t, PhaseName::US));
             }
             let (toes2, qds, qdds) = us_to_ds(&toes, &q3, &imp.qd_plus, foot[0]);
             toes = toes2;
-            let mut dom = BipedDomain {
-                dy: self.dy,
-                mode: Mode::DoubleStance,
-                toes,
-                ctrl: self.ctrl,
-                swing: None,
-                trailing_unassisted: false,
-                held: [0.0; 3],
-                held_error: None,
-                cache: Default::default(),
-                contact_checks: self.opts.contact_checks,
-            };
+            let mut dom = self.double_stance(toes, false);
             if self.opts.contact_checks
                 && dom.leading_leg_acceleration(&pack(&qds, &qdds, &extra)) > 0.0
             {
