@@ -262,6 +262,30 @@ fn push(
     *sequence += 1;
 }
 
+/// Queues `n` samples of one channel as messages of `batch` samples each: `make(first, range)`
+/// builds the message for samples `range` (whose first is `first`), stamped on `time`.
+fn push_batched<T: Serialize>(
+    pending: &mut Vec<Pending>,
+    channel: u16,
+    time: &TimeBase,
+    n: usize,
+    batch: usize,
+    make: impl Fn(usize, std::ops::Range<usize>) -> T,
+) -> Result<(), McapError> {
+    let mut seq = 0;
+    for first in (0..n).step_by(batch) {
+        let msg = make(first, first..(first + batch).min(n));
+        push(
+            pending,
+            channel,
+            &mut seq,
+            log_time(time, first),
+            to_json(&msg)?,
+        );
+    }
+    Ok(())
+}
+
 fn to_json<T: Serialize>(v: &T) -> Result<Vec<u8>, McapError> {
     serde_json::to_vec(v).map_err(|e| invalid(format!("cannot encode a message as JSON: {e}")))
 }
@@ -355,11 +379,9 @@ pub fn write<W: Write + Seek>(trial: &Trial, out: W) -> Result<(), McapError> {
             );
             clock_meta(&mut meta, &p.time, "samples", n);
             let id = w.add_channel(schema, &format!("/force_plate/{}", k + 1), "json", &meta)?;
-            let mut seq = 0;
-            for first in (0..n).step_by(PLATE_BATCH) {
-                let r = first..(first + PLATE_BATCH).min(n);
+            push_batched(&mut pending, id, &p.time, n, PLATE_BATCH, |first, r| {
                 let conv = |v: &[f64]| v[r.clone()].iter().copied().map(opt).collect();
-                let msg = PlateMsg {
+                PlateMsg {
                     first_sample: first as u64,
                     fx_n: conv(&c.fx_n),
                     fy_n: conv(&c.fy_n),
@@ -367,15 +389,8 @@ pub fn write<W: Write + Seek>(trial: &Trial, out: W) -> Result<(), McapError> {
                     mx_nm: conv(&c.mx_nm),
                     my_nm: conv(&c.my_nm),
                     mz_nm: conv(&c.mz_nm),
-                };
-                push(
-                    &mut pending,
-                    id,
-                    &mut seq,
-                    log_time(&p.time, first),
-                    to_json(&msg)?,
-                );
-            }
+                }
+            })?;
         }
     }
 
@@ -406,23 +421,19 @@ pub fn write<W: Write + Seek>(trial: &Trial, out: W) -> Result<(), McapError> {
         meta.insert("axes".into(), "lab (x forward, y up, z right), m".into());
         clock_meta(&mut meta, &m.time, "frames", frames);
         let id = w.add_channel(schema, "/markers", "json", &meta)?;
-        let mut seq = 0;
-        for first in (0..frames).step_by(MARKER_BATCH) {
-            let r = first..(first + MARKER_BATCH).min(frames);
-            let msg = MarkerMsg {
+        push_batched(
+            &mut pending,
+            id,
+            &m.time,
+            frames,
+            MARKER_BATCH,
+            |first, r| MarkerMsg {
                 first_frame: first as u64,
                 positions_m: r
                     .map(|i| m.positions_m.iter().map(|track| opt3(track[i])).collect())
                     .collect(),
-            };
-            push(
-                &mut pending,
-                id,
-                &mut seq,
-                log_time(&m.time, first),
-                to_json(&msg)?,
-            );
-        }
+            },
+        )?;
     }
 
     if !trial.wrenches.is_empty() {
@@ -467,23 +478,14 @@ pub fn write<W: Write + Seek>(trial: &Trial, out: W) -> Result<(), McapError> {
             meta.insert("axes".into(), "lab (x forward, y up, z right)".into());
             clock_meta(&mut meta, &s.time, "samples", n);
             let id = w.add_channel(schema, &format!("/wrench/{}", k + 1), "json", &meta)?;
-            let mut seq = 0;
-            for first in (0..n).step_by(ANALOG_BATCH) {
-                let r = first..(first + ANALOG_BATCH).min(n);
-                let msg = WrenchMsg {
+            push_batched(&mut pending, id, &s.time, n, ANALOG_BATCH, |first, r| {
+                WrenchMsg {
                     first_sample: first as u64,
                     grf_n: s.grf_n[r.clone()].iter().map(|v| opt3(*v)).collect(),
                     cop_m: s.cop_m[r.clone()].iter().map(|v| opt3(*v)).collect(),
                     free_moment_nm: s.free_moment_nm[r].iter().copied().map(opt).collect(),
-                };
-                push(
-                    &mut pending,
-                    id,
-                    &mut seq,
-                    log_time(&s.time, first),
-                    to_json(&msg)?,
-                );
-            }
+                }
+            })?;
         }
     }
 
@@ -508,21 +510,12 @@ pub fn write<W: Write + Seek>(trial: &Trial, out: W) -> Result<(), McapError> {
             meta.insert("unit".into(), a.unit.clone());
             clock_meta(&mut meta, &a.time, "samples", n);
             let id = w.add_channel(schema, &format!("/analog/{}", k + 1), "json", &meta)?;
-            let mut seq = 0;
-            for first in (0..n).step_by(ANALOG_BATCH) {
-                let r = first..(first + ANALOG_BATCH).min(n);
-                let msg = AnalogMsg {
+            push_batched(&mut pending, id, &a.time, n, ANALOG_BATCH, |first, r| {
+                AnalogMsg {
                     first_sample: first as u64,
                     values: a.values[r].iter().copied().map(opt).collect(),
-                };
-                push(
-                    &mut pending,
-                    id,
-                    &mut seq,
-                    log_time(&a.time, first),
-                    to_json(&msg)?,
-                );
-            }
+                }
+            })?;
         }
     }
 
