@@ -19,7 +19,9 @@ use crate::progression::{
     cop_at_toe_off, normalised_phase, resample_on_phase, similarity, theta, theta_at,
 };
 use crate::pushoff::{effective_pushoff_impulse, propulsion};
-use crate::strides::{MeanCycle, Stride, StrideSet, mean_cycle, normalise, sample_at, segment};
+use crate::strides::{
+    MeanCycle, Stride, StrideSet, mean_cycle, normalise, sample_at, sample_with, segment,
+};
 use gaitlab_ingest::forceplate::lab_wrench;
 use gaitlab_ingest::session::{BeltSpeed, Lab, Subject, TrialConfig, TrialMode};
 use gaitlab_ingest::trial::{PlateChannels, Side, TimeBase, Trial};
@@ -697,11 +699,10 @@ pub fn analyse_trial(
             }
             if let (Some(src), Some(l)) = (src, landmarks.get(&side)) {
                 // θ at every plate sample of the stance, then on 101 points of the stance.
-                let (hx, hy): (Vec<f64>, Vec<f64>) = l.hip.iter().map(|p| (p[0], p[1])).unzip();
                 let hip = Trajectory {
                     time: &l.time,
-                    x_m: &hx,
-                    y_m: &hy,
+
+                    points_m: &l.hip,
                 };
                 let c = &contacts[st.contact];
                 let end = c.end_index.min(src.cop.len());
@@ -795,11 +796,10 @@ fn coordination_curve(
         angles.get(&unassisted.other())?,
         landmarks.get(&unassisted.other())?,
     );
-    let (hx, hy): (Vec<f64>, Vec<f64>) = lu.hip.iter().map(|p| (p[0], p[1])).unzip();
     let hip = Trajectory {
         time: &lu.time,
-        x_m: &hx,
-        y_m: &hy,
+
+        points_m: &lu.hip,
     };
     let mut curves = Vec::new();
     for st in &sets[&unassisted].used {
@@ -875,10 +875,8 @@ fn stride_metrics(
     let dur = st.duration_s();
     // Pelvis forward velocity over the stride, both sides' pelvis markers averaged.
     let drift = mean(landmarks.values().filter_map(|l| {
-        let x: Vec<f64> = l.pelvis.iter().map(|p| p[0]).collect();
-        let v = (sample_at(&x, &l.time, st.next_heel_strike_s)
-            - sample_at(&x, &l.time, st.heel_strike_s))
-            / dur;
+        let x = |t: f64| sample_with(l.pelvis.len(), &l.time, t, |i| l.pelvis[i][0]);
+        let v = (x(st.next_heel_strike_s) - x(st.heel_strike_s)) / dur;
         v.is_finite().then_some(v)
     }));
     let speed_m_s = belt
@@ -886,27 +884,20 @@ fn stride_metrics(
         .map(|b| b + drift.unwrap_or(0.0));
     let theta_ss = |t: f64| -> Option<f64> {
         let (src, l) = (src?, landmarks.get(&side)?);
-        let (hx, hy): (Vec<f64>, Vec<f64>) = l.hip.iter().map(|p| (p[0], p[1])).unzip();
         let hip = Trajectory {
             time: &l.time,
-            x_m: &hx,
-            y_m: &hy,
+
+            points_m: &l.hip,
         };
         let th = theta_at(&src.cop, &src.time, t, &hip);
         th.is_finite().then(|| th.to_degrees())
     };
     let step_length_m = match (landmarks.get(&side), landmarks.get(&side.other())) {
         (Some(a), Some(b)) => {
-            let xa = sample_at(
-                &a.heel.iter().map(|p| p[0]).collect::<Vec<_>>(),
-                &a.time,
-                st.heel_strike_s,
-            );
-            let xb = sample_at(
-                &b.heel.iter().map(|p| p[0]).collect::<Vec<_>>(),
-                &b.time,
-                st.heel_strike_s,
-            );
+            let x = |l: &Landmarks| {
+                sample_with(l.heel.len(), &l.time, st.heel_strike_s, |i| l.heel[i][0])
+            };
+            let (xa, xb) = (x(a), x(b));
             let d = xa - xb;
             d.is_finite().then_some(d)
         }
@@ -937,11 +928,10 @@ fn stride_metrics(
         .map(|p| p.impulse_n_s);
     let theta_f = src.and_then(|src| {
         let l = landmarks.get(&side)?;
-        let (hx, hy): (Vec<f64>, Vec<f64>) = l.hip.iter().map(|p| (p[0], p[1])).unzip();
         let hip = Trajectory {
             time: &l.time,
-            x_m: &hx,
-            y_m: &hy,
+
+            points_m: &l.hip,
         };
         let cop = cop_at_toe_off(
             &src.cop,

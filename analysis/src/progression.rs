@@ -5,7 +5,7 @@
 //! (right) axis: `θ = atan2(−(x_hip − x_cop), y_hip − y_cop)`. It is positive early in stance
 //! (hip behind the CoP) and decreases through stance; at push-off it is negative.
 
-use crate::strides::sample_at;
+use crate::strides::sample_with;
 use gaitlab_ingest::trial::TimeBase;
 
 /// θ from a CoP and a hip position (lab frame, m), rad.
@@ -16,17 +16,16 @@ pub fn theta(cop_m: [f64; 3], hip_m: [f64; 3]) -> f64 {
 /// A hip trajectory sampled on its own clock, interpolated at any time.
 pub struct Trajectory<'a> {
     pub time: &'a TimeBase,
-    pub x_m: &'a [f64],
-    pub y_m: &'a [f64],
+    /// Lab-frame positions, m; NaN in gaps.
+    pub points_m: &'a [[f64; 3]],
 }
 
 impl Trajectory<'_> {
+    /// The sagittal position (x, y, 0) at `t`, linearly interpolated; NaN outside or in a gap.
     pub fn at(&self, t: f64) -> [f64; 3] {
-        [
-            sample_at(self.x_m, self.time, t),
-            sample_at(self.y_m, self.time, t),
-            0.0,
-        ]
+        let p = self.points_m;
+        let comp = |k: usize| sample_with(p.len(), self.time, t, |i| p[i][k]);
+        [comp(0), comp(1), 0.0]
     }
 }
 
@@ -99,15 +98,14 @@ mod tests {
         for c in &mut cop[90..] {
             *c = [f64::NAN; 3];
         }
-        let (hx, hy) = (vec![0.5; 10], vec![0.9; 10]);
+        let hip_m = vec![[0.5, 0.9, 0.0]; 10];
         let htb = TimeBase {
             rate_hz: 100.0,
             first_time_s: 0.0,
         };
         let hip = Trajectory {
             time: &htb,
-            x_m: &hx,
-            y_m: &hy,
+            points_m: &hip_m,
         };
         let th = theta_at_toe_off(&cop, &tb, 10, 100, &hip).unwrap();
         assert!((th - (-(0.5 - 0.089f64)).atan2(0.9)).abs() < 1e-12, "{th}");

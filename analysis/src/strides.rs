@@ -174,21 +174,27 @@ pub fn segment(contacts: &[Contact], side: Side, s: &EventSettings) -> StrideSet
 /// `signal` (sampled on `time`) at `t`, linearly interpolated; NaN outside the recording or
 /// next to a gap.
 pub fn sample_at(signal: &[f64], time: &TimeBase, t: f64) -> f64 {
+    sample_with(signal.len(), time, t, |i| signal[i])
+}
+
+/// [`sample_at`] for a signal of `len` samples read through `get` (e.g. one component of a
+/// marker trajectory, without copying it out).
+pub fn sample_with(len: usize, time: &TimeBase, t: f64, get: impl Fn(usize) -> f64) -> f64 {
     let x = (t - time.first_time_s) * time.rate_hz;
     // NaN x (a NaN time) fails the comparison and returns NaN too.
-    if x.is_nan() || x < 0.0 || signal.is_empty() {
+    if x.is_nan() || x < 0.0 || len == 0 {
         return f64::NAN;
     }
     let i = x.floor() as usize;
-    if i + 1 >= signal.len() {
-        return if i + 1 == signal.len() && (x - i as f64) < 1e-9 {
-            signal[i]
+    if i + 1 >= len {
+        return if i + 1 == len && (x - i as f64) < 1e-9 {
+            get(i)
         } else {
             f64::NAN
         };
     }
     let f = x - i as f64;
-    signal[i] + f * (signal[i + 1] - signal[i])
+    get(i) + f * (get(i + 1) - get(i))
 }
 
 /// `signal` over [start_s, end_s] resampled to [`CYCLE_POINTS`] points (0–100 %).
