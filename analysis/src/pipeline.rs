@@ -526,16 +526,16 @@ impl Belt<'_> {
 
 /// The belt speed over the trial: the constant, or the channel's mean.
 fn belt_speed(trial: &Trial, cfg: &TrialConfig, warnings: &mut Vec<String>) -> Option<f64> {
-    match &cfg.belt_speed {
-        BeltSpeed::Constant { belt_speed_m_s } => Some(*belt_speed_m_s),
-        BeltSpeed::Channel { belt_speed_channel } => {
-            match trial.analog(belt_speed_channel) {
-                Some(ch) => mean(ch.values.iter().copied()),
-                None => {
-                    warnings.push(format!("belt speed channel \"{belt_speed_channel}\" is not in the trial; speed unknown"));
-                    None
-                }
+    match Belt::of(trial, cfg) {
+        Belt::Constant(v) => Some(v),
+        Belt::Channel(ch) => mean(ch.values.iter().copied()),
+        Belt::Unknown => {
+            if let BeltSpeed::Channel { belt_speed_channel } = &cfg.belt_speed {
+                warnings.push(format!(
+                    "belt speed channel \"{belt_speed_channel}\" is not in the trial; speed unknown"
+                ));
             }
+            None
         }
     }
 }
