@@ -13,6 +13,7 @@
 //! - [`control`]: coordination, set-point and passive controllers.
 //! - [`poincare`]: fixed points of return maps, Jacobians, spectra.
 //! - [`optim`]: the SQP (damped BFGS, ℓ1 merit, elastic mode, clarabel QPs) for gait design.
+//! - [`gait`]: a periodic gait as one value (gait.json) and its metrics.
 //! - [`simulate`]: the library side of `gaitlab simulate` (TOML spec → run → rows).
 //!
 //! Model, coordinates and every modelling choice: docs/MODEL.md.
@@ -24,6 +25,7 @@
 pub mod biped;
 pub mod control;
 pub mod dslip;
+pub mod gait;
 pub mod hybrid;
 pub mod optim;
 pub mod poincare;

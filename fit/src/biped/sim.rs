@@ -180,6 +180,8 @@ pub struct StepRecord {
     pub impact_loss_j: f64,
     /// Push-off impulse applied at this step's UL [N s].
     pub push_off_ns: f64,
+    /// Actuation effort Σ∫u² dt over the step [N² m² s] (the design cost's integrand, eq. 55).
+    pub effort_nm2_s: f64,
 }
 
 /// What went wrong.
@@ -552,6 +554,7 @@ impl<'a> Simulator<'a> {
         let mut qd = [s[2], s[3], 0.0, 0.0];
         let mut t = 0.0;
         let mut extra = [0.0; 2];
+        let mut effort_at_step_start = 0.0;
         let mut step = 0usize;
         let pack = |q: &[f64; NQ], qd: &[f64; NQ], extra: &[f64; 2]| {
             let mut y = [0.0; NX];
@@ -684,7 +687,9 @@ impl<'a> Simulator<'a> {
                 peak_u_hip_unassisted_nm: rec.peaks[2],
                 impact_loss_j: imp.kinetic_before - imp.kinetic_after,
                 push_off_ns: push,
+                effort_nm2_s: ul.y[2 * NQ + 1] - effort_at_step_start,
             });
+            effort_at_step_start = ul.y[2 * NQ + 1];
             t = ul.t;
             out.end_time_s = t;
             step += 1;
@@ -780,7 +785,9 @@ impl<'a> Simulator<'a> {
                 peak_u_hip_unassisted_nm: rec.peaks[2],
                 impact_loss_j: imp.kinetic_before - imp.kinetic_after,
                 push_off_ns: 0.0,
+                effort_nm2_s: al.y[2 * NQ + 1] - effort_at_step_start,
             });
+            effort_at_step_start = al.y[2 * NQ + 1];
             out.sections
                 .push([q4[0] - toes.unassisted, q4[1], qd4[0], qd4[1]]);
             q = q4;

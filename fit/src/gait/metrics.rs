@@ -1,0 +1,185 @@
+//! Metrics of one gait cycle (two steps from AL), in the units of the thesis's Table 2.
+//!
+//! Conventions (docs/MODEL.md): stance of a leg = cycle time − its swing time; hip flexion =
+//! the assisted thigh's angle from the vertical, positive with the knee ahead of the hip (the
+//! model has no trunk, so this is the thigh–vertical angle a lab reports for a vertical
+//! trunk); knee flexion = φ_shank − φ_thigh. Peaks are over the whole cycle.
+
+use crate::biped::{PhaseName, Sample, StepRecord};
+use serde::{Deserialize, Serialize};
+
+/// Peak |u| per joint over the cycle [N m].
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PeakTorques {
+    /// u1, assisted hip.
+    pub hip_assisted_nm: f64,
+    /// u2, assisted knee.
+    pub knee_assisted_nm: f64,
+    /// u3, unassisted hip.
+    pub hip_unassisted_nm: f64,
+}
+
+impl PeakTorques {
+    /// Largest of the three.
+    pub fn max(&self) -> f64 {
+        self.hip_assisted_nm
+            .max(self.knee_assisted_nm)
+            .max(self.hip_unassisted_nm)
+    }
+}
+
+/// Metrics of one cycle.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct GaitMetrics {
+    /// Hip displacement over the cycle / cycle time [m/s].
+    pub speed_m_s: f64,
+    /// Mean of the two steps' toe-to-toe distances [m].
+    pub step_length_m: f64,
+    /// Assisted step (the assisted foot lands ahead) [m].
+    pub step_length_assisted_m: f64,
+    /// Unassisted step [m].
+    pub step_length_unassisted_m: f64,
+    /// 2 steps · 60 / cycle time [steps/min].
+    pub cadence_steps_min: f64,
+    /// Cycle time [s].
+    pub cycle_time_s: f64,
+    /// Mean of the two legs' stance fractions [% of the cycle].
+    pub stance_pct: f64,
+    /// Assisted leg's stance [% of the cycle].
+    pub stance_pct_assisted: f64,
+    /// Unassisted leg's stance [% of the cycle].
+    pub stance_pct_unassisted: f64,
+    /// Peak assisted hip flexion (thigh from vertical, knee ahead positive) [deg].
+    pub peak_hip_deg: f64,
+    /// Peak assisted knee flexion [deg].
+    pub peak_knee_deg: f64,
+    /// Peak torques [N m].
+    pub peak_torque: PeakTorques,
+    /// Local maxima of the vertical GRF above 0.1 BW prominence during each leg's stance
+    /// (a human-like gait has two: the double hump).
+    pub vertical_grf_peaks_assisted: usize,
+    /// Same for the unassisted leg.
+    pub vertical_grf_peaks_unassisted: usize,
+}
+
+/// Metrics of the first two steps of a run recorded with samples. `None` when the run has
+/// fewer than two steps or no samples.
+pub fn cycle_metrics(samples: &[Sample], steps: &[StepRecord]) -> Option<GaitMetrics> {
+    let (a, u) = (steps.first()?, steps.get(1)?);
+    let cycle: Vec<&Sample> = samples.iter().filter(|s| s.step < 2).collect();
+    if cycle.len() < 3 {
+        return None;
+    }
+    let t = a.step_time_s + u.step_time_s;
+    let swing_a = a.step_time_s - a.double_stance_s;
+    let swing_u = u.step_time_s - u.double_stance_s;
+    let stance_a = 100.0 * (t - swing_a) / t;
+    let stance_u = 100.0 * (t - swing_u) / t;
+    let dx = a.speed_m_s * a.step_time_s + u.speed_m_s * u.step_time_s;
+    let mut m = GaitMetrics {
+        speed_m_s: dx / t,
+        step_length_m: 0.5 * (a.step_length_m + u.step_length_m),
+        step_length_assisted_m: a.step_length_m,
+        step_length_unassisted_m: u.step_length_m,
+        cadence_steps_min: 120.0 / t,
+        cycle_time_s: t,
+        stance_pct: 0.5 * (stance_a + stance_u),
+        stance_pct_assisted: stance_a,
+        stance_pct_unassisted: stance_u,
+        peak_torque: PeakTorques {
+            hip_assisted_nm: a.peak_u_hip_assisted_nm.max(u.peak_u_hip_assisted_nm),
+            knee_assisted_nm: a.peak_u_knee_assisted_nm.max(u.peak_u_knee_assisted_nm),
+            hip_unassisted_nm: a.peak_u_hip_unassisted_nm.max(u.peak_u_hip_unassisted_nm),
+        },
+        ..GaitMetrics::default()
+    };
+    m.peak_hip_deg = cycle
+        .iter()
+        .map(|s| -s.phi_thigh_rad)
+        .fold(f64::NEG_INFINITY, f64::max)
+        .to_degrees();
+    m.peak_knee_deg = cycle
+        .iter()
+        .map(|s| s.phi_shank_rad - s.phi_thigh_rad)
+        .fold(f64::NEG_INFINITY, f64::max)
+        .to_degrees();
+    let stance = |assisted: bool| -> Vec<f64> {
+        cycle
+            .iter()
+            .filter(|s| {
+                if assisted {
+                    s.phase != PhaseName::AS
+                } else {
+                    s.phase != PhaseName::US
+                }
+            })
+            .map(|s| {
+                if assisted {
+                    s.grf_assisted_y_bw
+                } else {
+                    s.grf_unassisted_y_bw
+                }
+            })
+            .collect()
+    };
+    m.vertical_grf_peaks_assisted = prominent_peaks(&stance(true), 0.1);
+    m.vertical_grf_peaks_unassisted = prominent_peaks(&stance(false), 0.1);
+    Some(m)
+}
+
+/// Number of local maxima whose prominence (height above the higher of the two minima that
+/// separate it from higher ground on either side, as SciPy's `peak_prominences`) is at least
+/// `min_prominence`.
+pub fn prominent_peaks(y: &[f64], min_prominence: f64) -> usize {
+    let n = y.len();
+    let mut count = 0;
+    for i in 1..n.saturating_sub(1) {
+        if !(y[i] > y[i - 1] && y[i] >= y[i + 1]) {
+            continue;
+        }
+        let mut left_min = y[i];
+        for j in (0..i).rev() {
+            if y[j] > y[i] {
+                break;
+            }
+            left_min = left_min.min(y[j]);
+        }
+        let mut right_min = y[i];
+        for &v in &y[i + 1..] {
+            if v > y[i] {
+                break;
+            }
+            right_min = right_min.min(v);
+        }
+        if y[i] - left_min.max(right_min) >= min_prominence {
+            count += 1;
+        }
+    }
+    count
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn prominence_counts_a_double_hump_and_ignores_ripple() {
+        // two humps of 1.2 BW with a 0.8 BW valley, plus 0.01 BW ripple on the valley
+        let y: Vec<f64> = (0..=200)
+            .map(|k| {
+                let s = k as f64 / 200.0;
+                let hump = 1.2 * (std::f64::consts::PI * s).sin()
+                    - 0.4 * (std::f64::consts::PI * s).sin().powi(8)
+                    + 0.01 * (60.0 * s).sin();
+                hump.max(0.0)
+            })
+            .collect();
+        assert_eq!(prominent_peaks(&y, 0.1), 2);
+        let single: Vec<f64> = (0..=100)
+            .map(|k| (std::f64::consts::PI * k as f64 / 100.0).sin())
+            .collect();
+        assert_eq!(prominent_peaks(&single, 0.1), 1);
+    }
+}
