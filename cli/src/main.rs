@@ -53,7 +53,7 @@ enum Command {
     /// Fit the walking model to a subject's session.
     Fit(commands::NotBuiltArgs),
     /// Export fitted controller parameters for a gait-training robot.
-    Export(commands::NotBuiltArgs),
+    Export(commands::export::ExportArgs),
     /// Regenerate the bundled synthetic sample sessions (byte-identical to the committed ones).
     SampleData {
         /// Folder to write the sessions into (created; must not be an input folder).
@@ -85,6 +85,7 @@ fn main() -> ExitCode {
         Command::Inspect(args) => commands::inspect::run(&args),
         Command::Convert(args) => commands::convert::run(&args),
         Command::Simulate(args) => commands::simulate::run(&args),
+        Command::Export(args) => commands::export::run(&args),
         Command::SampleData { out } => commands::sample_data::run(&out),
         _ => Err(commands::Failure::NotBuilt(command_name)),
     };

@@ -14,6 +14,7 @@
 //! - [`poincare`]: fixed points of return maps, Jacobians, spectra.
 //! - [`optim`]: the SQP (damped BFGS, ℓ1 merit, elastic mode, clarabel QPs) for gait design.
 //! - [`gait`]: a periodic gait as one value (gait.json) and its metrics.
+//! - [`export`]: controller.json for a gait-training robot (both strategies) and back.
 //! - [`simulate`]: the library side of `gaitlab simulate` (TOML spec → run → rows).
 //!
 //! Model, coordinates and every modelling choice: docs/MODEL.md.
@@ -25,6 +26,7 @@
 pub mod biped;
 pub mod control;
 pub mod dslip;
+pub mod export;
 pub mod gait;
 pub mod hybrid;
 pub mod optim;

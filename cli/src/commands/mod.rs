@@ -1,6 +1,7 @@
 //! The subcommands and the outcome types they share.
 
 pub mod convert;
+pub mod export;
 pub mod filter;
 pub mod inspect;
 pub mod process;
