@@ -26,6 +26,12 @@ pub fn read_trial(session: &Session, trial: &TrialConfig) -> Result<Trial, ReadE
     let lab = &session.config.lab;
     let axes = &lab.axes;
     let mut out = Trial::default();
+    // An .anc's plates come through the trial's .cal, else forcepla.cal beside the .anc.
+    let cal = trial
+        .files
+        .iter()
+        .find(|f| FileRole::of(f) == Some(FileRole::Cal))
+        .map(|f| session.path_of(f));
     for rel in &trial.files {
         let path = session.path_of(rel);
         match FileRole::of(rel) {
@@ -60,6 +66,22 @@ pub fn read_trial(session: &Session, trial: &TrialConfig) -> Result<Trial, ReadE
                 out.plates =
                     crate::text::forcecsv::read(&path, &geometry, lab.force_csv.as_ref(), axes)?;
             }
+            Some(FileRole::Anc) => {
+                let cal = cal
+                    .clone()
+                    .or_else(|| crate::text::anc::default_cal_path(&path))
+                    .ok_or_else(|| ReadError::Session {
+                        trial: trial.name.clone(),
+                        message: format!(
+                            "{} needs its force-plate calibration: list the .cal among the files, or put forcepla.cal beside it",
+                            path.display()
+                        ),
+                    })?;
+                let t = crate::text::anc::read_trial(&path, Some(&cal), axes)?;
+                out.plates = t.plates;
+                out.analogs = t.analogs;
+            }
+            Some(FileRole::Cal) => {}
             None => {
                 return Err(ReadError::Session {
                     trial: trial.name.clone(),

@@ -267,6 +267,10 @@ pub enum FileRole {
     Mot,
     /// `.mcap`: markers and plates.
     Mcap,
+    /// `.anc`: Motion Analysis analog counts (plates through a `.cal`, docs/formats.md).
+    Anc,
+    /// `.cal`: Motion Analysis force-plate calibration for an `.anc`.
+    Cal,
 }
 
 impl FileRole {
@@ -282,6 +286,10 @@ impl FileRole {
             Some(FileRole::Mot)
         } else if name.ends_with(".mcap") {
             Some(FileRole::Mcap)
+        } else if name.ends_with(".anc") {
+            Some(FileRole::Anc)
+        } else if name.ends_with(".cal") {
+            Some(FileRole::Cal)
         } else {
             None
         }
@@ -289,8 +297,8 @@ impl FileRole {
 }
 
 /// The accepted combinations of a trial's files, in words for error messages.
-const FILE_COMBINATIONS: &str =
-    "one .c3d; or one .trc plus one force file (.csv, .csv.gz, .mot or .sto); or one .mcap";
+const FILE_COMBINATIONS: &str = "one .c3d; or one .trc plus one force file (.csv, .csv.gz, .mot or .sto); \
+     or one .trc plus one .anc (with its .cal, or forcepla.cal beside the .anc); or one .mcap";
 
 struct Ctx<'a> {
     file: &'a Path,
@@ -1009,7 +1017,7 @@ fn validate_files(
         match FileRole::of(&rel) {
             Some(role) => roles.push(role),
             None => {
-                cx.report(&f, format!("\"{s}\" has an unknown format; expected .c3d, .trc, .csv, .csv.gz, .mot, .sto or .mcap"));
+                cx.report(&f, format!("\"{s}\" has an unknown format; expected .c3d, .trc, .csv, .csv.gz, .mot, .sto, .mcap, .anc or .cal"));
                 ok = false;
             }
         }
@@ -1025,11 +1033,28 @@ fn validate_files(
             | [FileRole::Mcap]
             | [FileRole::Trc, FileRole::ForceCsv]
             | [FileRole::Trc, FileRole::Mot]
+            | [FileRole::Trc, FileRole::Anc]
+            | [FileRole::Trc, FileRole::Anc, FileRole::Cal]
     );
     if !valid {
         cx.report(
             &field,
             format!("unsupported combination of files; expected {FILE_COMBINATIONS}"),
+        );
+        return None;
+    }
+    if roles.as_slice() == [FileRole::Trc, FileRole::Anc]
+        && let Some(anc) = files
+            .iter()
+            .find(|f| FileRole::of(f) == Some(FileRole::Anc))
+        && crate::text::anc::default_cal_path(&dir.join(anc)).is_none()
+    {
+        cx.report(
+            &field,
+            format!(
+                "{} needs its force-plate calibration: list the .cal among the files, or put forcepla.cal beside it",
+                anc.display()
+            ),
         );
         return None;
     }

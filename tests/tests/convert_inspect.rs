@@ -193,3 +193,57 @@ fn inspect_of_garbage_is_a_clear_error() {
     assert_eq!(o.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&o.stderr).contains("x.c3d"));
 }
+
+/// BTK's Gait.anc with Forcepla.cal beside it: `inspect` reads its plates through the CAL, and
+/// `convert`'s MOT equals the MOT of the same trial's C3D (Gait.c3d) — forces 4095/4096 of the
+/// C3D's (BTK's ANC scale uses 2^12 counts where the C3D export used 2^12 − 1,
+/// ingest/tests/anc_cal_realdata.rs derives it) and the CoP, a ratio, equal to f32 rounding.
+#[test]
+fn anc_with_cal_inspects_and_converts_like_its_c3d() {
+    let btk = repo_root().join("ingest/tests/data/c3d/BTKCore");
+    let anc = btk.join("Gait.anc");
+    let o = gaitlab(&["inspect", anc.to_str().unwrap(), "--json"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let j: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(j["format"], "anc");
+    assert_eq!(j["plates"].as_array().unwrap().len(), 2);
+    assert_eq!(j["plates"][0]["samples"], 5346);
+    assert_eq!(
+        j["plates"][0]["type"],
+        "6-channel with calibration matrix (C3D type 4)"
+    );
+    let out = tempfile::tempdir().unwrap();
+    let mut mots = Vec::new();
+    for f in [anc, btk.join("Gait.c3d")] {
+        let o = gaitlab(&[
+            "convert",
+            f.to_str().unwrap(),
+            "--axes",
+            "+X,+Z,-Y",
+            "--out",
+            out.path().to_str().unwrap(),
+        ]);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        mots.push(table(&out.path().join("Gait.mot")));
+    }
+    let ((an, a), (cn, c)) = (&mots[0], &mots[1]);
+    assert_eq!(a.len(), 5346);
+    assert_eq!(c.len(), 4870);
+    let mut loaded = 0;
+    for (ra, rc) in a.iter().zip(c) {
+        assert_eq!(ra[0], rc[0], "time");
+        for name in cn.iter().skip(1) {
+            let (x, y) = (ra[col(an, name)], rc[col(cn, name)]);
+            if name.contains("_force_") && name.contains("_v") {
+                assert!(
+                    (x * 4096.0 / 4095.0 - y).abs() < 1e-3 + 1e-6 * y.abs(),
+                    "{name}: {x} vs {y}"
+                );
+            } else if name.contains("_force_") && name.contains("_p") && x != 0.0 && y != 0.0 {
+                loaded += 1;
+                assert!((x - y).abs() < 1e-5, "{name}: {x} vs {y}");
+            }
+        }
+    }
+    assert!(loaded > 1000);
+}

@@ -63,7 +63,9 @@ fn stem(path: &Path) -> String {
         .map(|n| n.to_string_lossy().into_owned())
         .unwrap_or_default();
     let lower = name.to_ascii_lowercase();
-    for ext in [".csv.gz", ".c3d", ".mcap", ".trc", ".mot", ".sto", ".csv"] {
+    for ext in [
+        ".csv.gz", ".c3d", ".mcap", ".trc", ".mot", ".sto", ".csv", ".anc",
+    ] {
         if lower.ends_with(ext) {
             return name[..name.len() - ext.len()].to_string();
         }
@@ -139,6 +141,22 @@ pub fn run(a: &ConvertArgs) -> Result<Outcome, Failure> {
                 .map_err(|e| bad(e.to_string()))?,
             ..Trial::default()
         },
+        Some(FileRole::Anc) => {
+            let cal = gaitlab_ingest::text::anc::default_cal_path(&a.file).ok_or_else(|| {
+                bad(format!(
+                    "{}: no forcepla.cal beside it, so its plates have no calibration or geometry",
+                    a.file.display()
+                ))
+            })?;
+            gaitlab_ingest::text::anc::read_trial(&a.file, Some(&cal), &map)
+                .map_err(|e| bad(e.to_string()))?
+        }
+        Some(FileRole::Cal) => {
+            return Err(bad(format!(
+                "{}: a .cal holds only force-plate calibration; convert the .anc it belongs to",
+                a.file.display()
+            )));
+        }
         Some(FileRole::ForceCsv) => {
             return Err(bad(format!(
                 "{}: a force CSV carries no plate geometry; convert the session's trial through its session.toml instead",
@@ -147,7 +165,7 @@ pub fn run(a: &ConvertArgs) -> Result<Outcome, Failure> {
         }
         None => {
             return Err(bad(format!(
-                "{}: unknown format; expected .c3d, .mcap, .trc, .mot or .sto",
+                "{}: unknown format; expected .c3d, .mcap, .trc, .mot, .sto or .anc",
                 a.file.display()
             )));
         }

@@ -147,7 +147,7 @@ pub fn inspect(path: &Path) -> Result<Inspection, String> {
     let id = AxisMap::IDENTITY;
     let role = FileRole::of(path).ok_or_else(|| {
         format!(
-            "{}: unknown format; expected .c3d, .trc, .csv, .csv.gz, .mot, .sto or .mcap",
+            "{}: unknown format; expected .c3d, .trc, .csv, .csv.gz, .mot, .sto, .mcap or .anc",
             path.display()
         )
     })?;
@@ -188,6 +188,26 @@ pub fn inspect(path: &Path) -> Result<Inspection, String> {
                 ..Trial::default()
             },
         ),
+        FileRole::Anc => {
+            let cal = gaitlab_ingest::text::anc::default_cal_path(path);
+            match &cal {
+                Some(c) => notes.push(format!("plates from {}", c.display())),
+                None => notes.push(
+                    "no forcepla.cal beside the file: its plate channels are listed as analog channels in V".into(),
+                ),
+            }
+            (
+                "anc",
+                gaitlab_ingest::text::anc::read_trial(path, cal.as_deref(), &id)
+                    .map_err(|e| e.to_string())?,
+            )
+        }
+        FileRole::Cal => {
+            return Err(format!(
+                "{}: a .cal holds only force-plate calibration; inspect the .anc it belongs to (forcepla.cal beside it is used)",
+                path.display()
+            ));
+        }
         FileRole::ForceCsv => {
             notes.push("force CSVs carry no plate geometry: the corners and origin shown are a 0.5 m square at the origin, not the lab's (session.toml gives those)".into());
             ("force-csv", read_force_csv(path)?)

@@ -1,5 +1,6 @@
-//! Text formats: OpenSim TRC markers ([`trc`]), OpenSim MOT/STO ground reactions ([`mot`]) and
-//! vendor force-plate CSV ([`forcecsv`]), read into the typed trial model and written back.
+//! Text formats: OpenSim TRC markers ([`trc`]), OpenSim MOT/STO ground reactions ([`mot`]),
+//! vendor force-plate CSV ([`forcecsv`]), read into the typed trial model and written back, and
+//! Motion Analysis analog ASCII ([`anc`]) with its force-plate calibration ([`cal`]), read only.
 //!
 //! This module owns what the three share: the error type [`TextError`] (every error names the
 //! file and, where there is one, the 1-based line), reading a file as text (gzip by a `.gz`
@@ -17,6 +18,8 @@
 //!   [`TextError::NonUniformTime`] naming the line. gaitlab does not resample: ingest must not
 //!   filter or guess, so a non-uniform export has to be fixed at its source.
 
+pub mod anc;
+pub mod cal;
 pub mod forcecsv;
 pub mod mot;
 pub mod trc;
