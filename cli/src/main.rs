@@ -49,7 +49,7 @@ enum Command {
     /// Design a stable periodic gait of the model (`gait design`) or draw one (`gait show`).
     Gait(commands::NotBuiltArgs),
     /// Run the thesis's gait-stabilisation and speed-modulation scenarios.
-    Scenario(commands::NotBuiltArgs),
+    Scenario(commands::scenario::ScenarioArgs),
     /// Fit the walking model to a subject's session.
     Fit(commands::NotBuiltArgs),
     /// Export fitted controller parameters for a gait-training robot.
@@ -85,6 +85,7 @@ fn main() -> ExitCode {
         Command::Inspect(args) => commands::inspect::run(&args),
         Command::Convert(args) => commands::convert::run(&args),
         Command::Simulate(args) => commands::simulate::run(&args),
+        Command::Scenario(args) => commands::scenario::run(&args),
         Command::Export(args) => commands::export::run(&args),
         Command::SampleData { out } => commands::sample_data::run(&out),
         _ => Err(commands::Failure::NotBuilt(command_name)),

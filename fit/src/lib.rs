@@ -15,6 +15,7 @@
 //! - [`optim`]: the SQP (damped BFGS, ℓ1 merit, elastic mode, clarabel QPs) for gait design.
 //! - [`gait`]: a periodic gait as one value (gait.json) and its metrics.
 //! - [`export`]: controller.json for a gait-training robot (both strategies) and back.
+//! - [`scenario`]: the thesis's scenarios — gait stabilisation and speed modulation.
 //! - [`simulate`]: the library side of `gaitlab simulate` (TOML spec → run → rows).
 //!
 //! Model, coordinates and every modelling choice: docs/MODEL.md.
@@ -31,4 +32,5 @@ pub mod gait;
 pub mod hybrid;
 pub mod optim;
 pub mod poincare;
+pub mod scenario;
 pub mod simulate;

@@ -7,6 +7,7 @@ pub mod inspect;
 pub mod process;
 pub mod run;
 pub mod sample_data;
+pub mod scenario;
 pub mod simulate;
 
 use std::fmt;

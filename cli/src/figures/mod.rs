@@ -9,6 +9,8 @@ mod coordination;
 mod correlation;
 mod cycles;
 mod metrics;
+pub mod speed;
+pub mod stabilization;
 pub mod style;
 
 pub use correlation::p_value;
