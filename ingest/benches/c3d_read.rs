@@ -30,6 +30,7 @@ fn trial() -> Trial {
             [1.8, 0.0, 0.5 * p as f64],
         ],
         origin_m: [0.0, 0.0, 0.04],
+        cop_polynomial: None,
         channels: PlateChannels {
             fx_n: (0..n).map(|i| f(0, i)).collect(),
             fy_n: (0..n).map(|i| f(1, i)).collect(),

@@ -11,7 +11,9 @@
 //! about the CoP zero:
 //!   r_x = (r_z·f_x − m_y) / f_z,   r_y = (m_x + r_z·f_y) / f_z,
 //!   t_z = m_z − (r_x·f_y − r_y·f_x)     (the free moment on the plate, about ẑ).
-//! For r_z = 0 this is the textbook CoP = (−M_y/F_z, M_x/F_z). CoP and free moment are defined
+//! For r_z = 0 this is the textbook CoP = (−M_y/F_z, M_x/F_z). A plate with a Kistler CoP
+//! correction ([`ForcePlate::cop_polynomial`], C3D FPCOPPOLY) then has its CoP moved by
+//! [`cop_correction_m`] before the free moment is taken about it. CoP and free moment are defined
 //! only where the vertical load reaches the threshold (default
 //! [`DEFAULT_FORCE_THRESHOLD_N`]); below it they are NaN, never a division blow-up.
 
@@ -124,6 +126,21 @@ pub struct LabWrench {
     pub free_moment_nm: f64,
 }
 
+/// Kistler's CoP correction (FPCOPPOLY, the definition ezc3d applies, following Kistler's
+/// documentation: pyomeca/ezc3d `ForcePlatforms.cpp` and issue #253). With `(x, y)` the
+/// uncorrected CoP relative to the surface centre in plate axes and `p` = P1…P12,
+///   Δx = (P1·y⁴ + P2·y² + P3)·x³ + (P4·y⁴ + P5·y² + P6)·x,
+///   Δy = (P7·x⁴ + P8·x² + P9)·y³ + (P10·x⁴ + P11·x² + P12)·y,
+/// and the corrected CoP is `(x − Δx, y − Δy)`. Returns `(Δx, Δy)`; units follow `p` (gaitlab
+/// stores them for metres, [`ForcePlate::cop_polynomial`]).
+pub fn cop_correction_m(p: &[f64; 12], x: f64, y: f64) -> (f64, f64) {
+    let (x2, y2) = (x * x, y * y);
+    let (x4, y4) = (x2 * x2, y2 * y2);
+    let dx = (p[0] * y4 + p[1] * y2 + p[2]) * x2 * x + (p[3] * y4 + p[4] * y2 + p[5]) * x;
+    let dy = (p[6] * x4 + p[7] * x2 + p[8]) * y2 * y + (p[9] * x4 + p[10] * x2 + p[11]) * y;
+    (dx, dy)
+}
+
 /// Lab-frame ground reaction wrench at every sample of a 6-component plate.
 /// Returns `None` when the plate's corners are degenerate.
 pub fn lab_wrench(plate: &ForcePlate, threshold_n: f64) -> Option<Vec<LabWrench>> {
@@ -146,8 +163,15 @@ pub fn lab_wrench(plate: &ForcePlate, threshold_n: f64) -> Option<Vec<LabWrench>
                     };
                 }
                 let rz = frame.surface_z_m;
-                let rx = (rz * f[0] - m[1]) / f[2];
-                let ry = (m[0] + rz * f[1]) / f[2];
+                let mut rx = (rz * f[0] - m[1]) / f[2];
+                let mut ry = (m[0] + rz * f[1]) / f[2];
+                if let Some(p) = &plate.cop_polynomial {
+                    // The polynomial takes the CoP relative to the surface centre.
+                    let o = plate.origin_m;
+                    let (dx, dy) = cop_correction_m(p, rx + o[0], ry + o[1]);
+                    rx -= dx;
+                    ry -= dy;
+                }
                 let tz_plate = m[2] - (rx * f[1] - ry * f[0]);
                 let r_lab = frame.to_lab([rx, ry, rz]);
                 let o = frame.sensor_origin_m;
@@ -224,6 +248,7 @@ mod tests {
                 [cx + hx, 0.0, cz - hz],
             ],
             origin_m: [0.0, 0.0, 0.04],
+            cop_polynomial: None,
             channels: PlateChannels::default(),
         }
     }
@@ -268,6 +293,49 @@ mod tests {
         }
         assert!((w[0].free_moment_nm - tz[0]).abs() < 1e-10);
         assert!(w[1].cop_m[0].is_nan() && w[1].free_moment_nm.is_nan());
+    }
+
+    #[test]
+    fn kistler_cop_polynomial_by_hand() {
+        // The plate and load of `hand_derived_cop_and_free_moment`: uncorrected CoP 0.2 m along
+        // plate x and 0.05 m along plate y from the surface centre, free moment 3 N·m.
+        let mut p = plate();
+        let f = [-100.0, 0.0, 700.0];
+        let r = [0.2, 0.05, -0.04];
+        let m = cross(r, f);
+        p.channels = PlateChannels {
+            fx_n: vec![f[0]],
+            fy_n: vec![f[1]],
+            fz_n: vec![f[2]],
+            mx_nm: vec![m[0]],
+            my_nm: vec![m[1]],
+            mz_nm: vec![m[2] + 3.0],
+        };
+        // P3 = 2 m⁻², P6 = 0.01, P8 = 1 m⁻², P12 = −0.02:
+        //   Δx = P3·x³ + P6·x = 2·0.008 + 0.002 = 0.018 m,
+        //   Δy = P8·x²·y³ + P12·y = 0.04·1.25e-4 − 0.001 = −0.000995 m,
+        // so the CoP moves to plate (0.182, 0.050995) = lab (0.982, 0, 0.300995).
+        let mut poly = [0.0; 12];
+        (poly[2], poly[5], poly[7], poly[11]) = (2.0, 0.01, 1.0, -0.02);
+        let (dx, dy) = cop_correction_m(&poly, 0.2, 0.05);
+        assert!(
+            (dx - 0.018).abs() < 1e-15 && (dy + 0.000995).abs() < 1e-15,
+            "{dx} {dy}"
+        );
+        p.cop_polynomial = Some(poly);
+        let w = lab_wrench(&p, DEFAULT_FORCE_THRESHOLD_N).unwrap()[0];
+        assert!((w.cop_m[0] - 0.982).abs() < 1e-12, "{:?}", w.cop_m);
+        assert!((w.cop_m[2] - 0.300995).abs() < 1e-12, "{:?}", w.cop_m);
+        // Free moment about the corrected CoP: m_z = 3 + (r × f)_z = 3 + 5 = 8 N·m on the plate
+        // about ẑ; minus (r' × f)_z = 100 · 0.050995 gives 2.9005, which is +2.9005 about lab up
+        // on the body (ẑ points down).
+        assert!(
+            (w.free_moment_nm - 2.9005).abs() < 1e-12,
+            "{}",
+            w.free_moment_nm
+        );
+        // The force is untouched.
+        assert!((w.grf_n[1] - 700.0).abs() < 1e-12);
     }
 
     #[test]

@@ -1210,6 +1210,7 @@ pub fn read(path: &Path) -> Result<Trial, McapError> {
                     plate_type,
                     corners_m,
                     origin_m,
+                    cop_polynomial: None,
                     channels: ch,
                 },
             ));
@@ -1397,6 +1398,7 @@ mod tests {
                 [0.5, 0.0, 0.0],
             ],
             origin_m: [0.001, -0.002, 0.0401],
+            cop_polynomial: None,
             channels: PlateChannels {
                 fx_n: fx.iter().map(|x| x * k).collect(),
                 fy_n: f(0.2),

@@ -137,6 +137,13 @@ pub struct ForcePlate {
     /// their file's convention into this one (see docs/session-format.md).
     pub origin_m: [f64; 3],
     pub channels: PlateChannels,
+    /// Kistler's CoP correction (C3D FORCE_PLATFORM:FPCOPPOLY, TYPE-3 plates): twelve
+    /// coefficients P1…P12 for the CoP in **metres** relative to the surface centre in plate
+    /// axes (readers convert from the file's length unit); applied by
+    /// [`crate::forceplate::lab_wrench`], see [`crate::forceplate::cop_correction_m`].
+    /// `None` for plates without one.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub cop_polynomial: Option<[f64; 12]>,
 }
 
 /// A ground reaction already resolved into force, CoP and free moment by the exporting software

@@ -47,6 +47,7 @@ fn trial() -> Trial {
                 [1.6, 0.0, cz - 0.25],
             ],
             origin_m: [0.002, -0.001, 0.04],
+            cop_polynomial: None,
             channels: PlateChannels::default(),
         };
         let m = n * spf;

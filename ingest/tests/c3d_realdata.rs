@@ -377,7 +377,7 @@ fn c3d_running_qualisys_type3_kistler() {
     // in the file frame. Its magnitude is independent of the plate axes, which differ slightly
     // here: the surveyed corners are not a perfect rectangle and ezc3d takes ŷ from c1 − c4,
     // gaitlab's forceplate from c2 − c3 (about 1 mrad apart). ezc3d also shifts the TYPE-3 CoP by
-    // the FPCOPPOLY polynomial, which gaitlab does not apply (millimetres here).
+    // the FPCOPPOLY polynomial, as gaitlab does (c3d_running_kistler_cop_polynomial_as_ezc3d).
     let g = z_up().to_file(w1[303].grf_n);
     let ez: [f64; 3] = [40.25052273, -39.46580745, 1393.02347802];
     let norm = |v: [f64; 3]| (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
@@ -396,6 +396,67 @@ fn c3d_running_qualisys_type3_kistler() {
             x.cop_m
         );
     }
+}
+
+/// FPCOPPOLY on a real Kistler file: gaitlab's corrected CoP and free moment equal ezc3d
+/// 1.7.2's (ingest/tests/data/c3d/gaitlab/ezc3d_running_cop.py → .json), compared in plate axes
+/// relative to the surface centre, where neither depends on how the corners give the axes.
+#[test]
+fn c3d_running_kistler_cop_polynomial_as_ezc3d() {
+    let t = c3d::read(&data("pyorerun/Running_0002.c3d"), &z_up()).unwrap();
+    let p1 = &t.plates[0];
+    let poly = p1.cop_polynomial.expect("FPCOPPOLY is read for TYPE 3");
+    let json: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(data("gaitlab/ezc3d_running_cop.json")).unwrap(),
+    )
+    .unwrap();
+    // The file's coefficients are for mm; gaitlab keeps them for m (degree-d term × 1000^(d−1)).
+    let file_poly: Vec<f64> = json["fpcoppoly_plate1"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_f64().unwrap())
+        .collect();
+    for (k, deg) in [7, 5, 3, 5, 3, 1, 7, 5, 3, 5, 3, 1].into_iter().enumerate() {
+        let want = file_poly[k] * 1000f64.powi(deg - 1);
+        assert!((poly[k] - want).abs() <= 1e-12 * want.abs(), "P{}", k + 1);
+    }
+    let frame = PlateFrame::of(p1).unwrap();
+    let up_z = frame.to_plate([0.0, 1.0, 0.0])[2];
+    let w = lab_wrench(p1, 20.0).unwrap();
+    let mut plain = p1.clone();
+    plain.cop_polynomial = None;
+    let w0 = lab_wrench(&plain, 20.0).unwrap();
+    let rows = json["rows"].as_array().unwrap();
+    assert!(rows.len() >= 40);
+    let mut biggest_shift_mm = 0.0f64;
+    for r in rows {
+        let i = r["sample"].as_u64().unwrap() as usize;
+        let ez = |k: usize| r["plate_cop_mm"][k].as_f64().unwrap();
+        let rel = |c: [f64; 3]| frame.to_plate(std::array::from_fn(|k| c[k] - frame.centre_m[k]));
+        let (ours, unc) = (rel(w[i].cop_m), rel(w0[i].cop_m));
+        for k in 0..2 {
+            // Same channels, same formulas: agreement to f64 rounding of mm-sized numbers.
+            assert!(
+                (1000.0 * ours[k] - ez(k)).abs() < 1e-9,
+                "sample {i} axis {k}: {} vs ezc3d {}",
+                1000.0 * ours[k],
+                ez(k)
+            );
+            biggest_shift_mm = biggest_shift_mm.max(1000.0 * (ours[k] - unc[k]).abs());
+        }
+        // ezc3d's Tz is the plate's reaction about ẑ; gaitlab's free moment is on the body about
+        // lab up: equal up to ẑ·up (≈ −1) and the sign of the reaction.
+        let tz = r["tz_plate_nmm"].as_f64().unwrap();
+        assert!(
+            (1000.0 * w[i].free_moment_nm - tz * up_z).abs() < 1e-6 * tz.abs().max(1.0),
+            "sample {i}: {} vs {}",
+            1000.0 * w[i].free_moment_nm,
+            tz * up_z
+        );
+    }
+    // The correction is not negligible here: several millimetres at the plate's edges.
+    assert!(biggest_shift_mm > 1.0, "{biggest_shift_mm}");
 }
 
 #[test]

@@ -125,6 +125,7 @@ pub fn plate_geometry(belt: Side, rate_hz: f64, samples: usize) -> ForcePlate {
             [hx, 0.0, z_min],
         ],
         origin_m: origin,
+        cop_polynomial: None,
         channels: PlateChannels {
             fx_n: vec![0.0; samples],
             fy_n: vec![0.0; samples],

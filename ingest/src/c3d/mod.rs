@@ -29,9 +29,11 @@
 //!   repeats RKNE, RANK…) stay duplicates, in file order. Event times are absolute, on the same
 //!   clock as `first_time_s`.
 //!
-//! Limits: FORCE_PLATFORM TYPE 1 and types above 4 are refused (not six-component data); the
-//! TYPE-3 CoP polynomial (FPCOPPOLY) that ezc3d applies is not; TYPE 3/4 plates are resolved to
-//! six components on reading, so the writer writes every plate as TYPE 2.
+//! Limits: FORCE_PLATFORM TYPE 1 and types above 4 are refused (not six-component data); TYPE
+//! 3/4 plates are resolved to six components on reading, so the writer writes every plate as
+//! TYPE 2 and a TYPE-3 plate's CoP polynomial (FPCOPPOLY, kept in
+//! [`ForcePlate::cop_polynomial`](crate::trial::ForcePlate::cop_polynomial) and applied by the
+//! force-plate maths as ezc3d applies it) is not written.
 
 pub mod bytes;
 pub mod header;

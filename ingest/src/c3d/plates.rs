@@ -17,7 +17,8 @@
 //!
 //! Types: 2 (six components) as they are; 3 (Kistler eight channels fx12 fx34 fy14 fy23 fz1..fz4)
 //! combined into six components with ezc3d's formulas (its CAL_MATRIX is ignored, as ezc3d
-//! does, and its CoP polynomial correction is not applied); 4 (six raw channels) multiplied by
+//! does; its FPCOPPOLY CoP correction is kept, in metres, for [`crate::forceplate::lab_wrench`]
+//! to apply as ezc3d does); 4 (six raw channels) multiplied by
 //! the 6 × 6 CAL_MATRIX stored column-major (element (i, j) at `j·dims[0] + i`, as ezc3d reads
 //! it). TYPE 1 (CoP channels) and others are errors: they are not six-component data.
 //!
@@ -66,6 +67,29 @@ fn force_unit_n(unit: &str) -> Option<f64> {
         "kn" => Some(1e3),
         _ => None,
     }
+}
+
+/// Plate `i`'s twelve FPCOPPOLY coefficients (values 12·i … 12·i + 11, the order ezc3d reads
+/// them), converted from a CoP in file length units (`unit_m` metres each) to one in metres:
+/// a term of degree d in the CoP scales by `unit_m^(1−d)`. `Ok(None)` when the file has no
+/// FPCOPPOLY, fewer values than this plate needs (nothing to apply), or all twelve zero; `Err`
+/// names a non-finite value.
+fn kistler_cop_polynomial(all: &[f64], i: usize, unit_m: f64) -> Result<Option<[f64; 12]>, String> {
+    let Some(v) = all.get(12 * i..12 * i + 12) else {
+        return Ok(None);
+    };
+    if let Some(bad) = v.iter().find(|x| !x.is_finite()) {
+        return Err(format!("{bad}"));
+    }
+    if v.iter().all(|&x| x == 0.0) {
+        return Ok(None);
+    }
+    // Degrees of the terms of Δx (and, swapping x and y, Δy): P1 x³y⁴, P2 x³y², P3 x³, P4 xy⁴,
+    // P5 xy², P6 x.
+    const DEGREE: [i32; 6] = [7, 5, 3, 5, 3, 1];
+    Ok(Some(std::array::from_fn(|k| {
+        v[k] * unit_m.powi(1 - DEGREE[k % 6])
+    })))
 }
 
 /// The plates of a file and the analog channels (0-based) they use.
@@ -119,6 +143,7 @@ pub fn extract(
     let channel_ids = channel_param.ints(p.processor);
     let labels = p.strings("FORCE_PLATFORM", "LABELS").unwrap_or_default();
     let cal = p.get("FORCE_PLATFORM", "CAL_MATRIX");
+    let cop_poly = p.floats("FORCE_PLATFORM", "FPCOPPOLY").unwrap_or_default();
 
     let mut plates = Vec::with_capacity(n);
     let mut used = Vec::new();
@@ -169,6 +194,7 @@ pub fn extract(
         }
         let mut org = [origins[3 * i], origins[3 * i + 1], origins[3 * i + 2]];
         let origin_m;
+        let mut cop_polynomial = None;
         let len = analog[ch[0]].len();
         let mut out = PlateChannels {
             fx_n: Vec::with_capacity(len),
@@ -190,6 +216,16 @@ pub fn extract(
         };
         match plate_type {
             PlateType::Kistler8 => {
+                cop_polynomial = kistler_cop_polynomial(&cop_poly, i, u).map_err(|found| {
+                    b.err(
+                        at("FPCOPPOLY"),
+                        format!(
+                            "12 finite FORCE_PLATFORM:FPCOPPOLY values for TYPE-3 plate {}",
+                            i + 1
+                        ),
+                        found,
+                    )
+                })?;
                 org[2] = -org[2].abs();
                 origin_m = [0.0, 0.0, -org[2] * u];
                 let (a, bb) = (org[0] * u, org[1] * u);
@@ -300,6 +336,7 @@ pub fn extract(
             corners_m: c,
             origin_m,
             channels: out,
+            cop_polynomial,
         });
     }
     used.sort_unstable();

@@ -42,6 +42,7 @@ fn plate(label: &str, cz: f64) -> ForcePlate {
             [cx + hx, 0.0, cz - hz],
         ],
         origin_m: [0.001, -0.002, 0.04],
+        cop_polynomial: None,
         channels: PlateChannels::default(),
     };
     let n = FRAMES * SPF;

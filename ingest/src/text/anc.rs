@@ -203,6 +203,7 @@ pub fn to_trial(
             plate_type: PlateType::Calibrated6,
             corners_m: p.corners_m(axes),
             origin_m: p.origin_m(),
+            cop_polynomial: None,
             channels: PlateChannels {
                 fx_n,
                 fy_n,

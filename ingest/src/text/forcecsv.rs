@@ -578,6 +578,7 @@ fn parse(
             plate_type: PlateType::SixComponent,
             corners_m: g.corners_m.map(|c| axes.to_lab(c)),
             origin_m: g.origin_m,
+            cop_polynomial: None,
             channels,
         });
     }
@@ -720,6 +721,7 @@ mod tests {
                 plate_type: PlateType::SixComponent,
                 corners_m: g.corners_m,
                 origin_m: g.origin_m,
+                cop_polynomial: None,
                 channels: PlateChannels {
                     fx_n: vec![1.25, -3.0, f64::NAN, 0.0],
                     fy_n: vec![0.5, 0.25, 0.0, 0.0],
