@@ -578,3 +578,148 @@ fn c3d_angle_points_are_angle_channels() {
         "angles share the point clock"
     );
 }
+
+/// The one member of a zip archive, inflated with flate2 (the test needs no zip crate): the
+/// local header gives the name and where the deflate stream starts; the central directory
+/// gives the CRC-32 and size, which the inflated bytes must match.
+fn unzip_single(zip: &[u8]) -> (String, Vec<u8>) {
+    use std::io::Read;
+    let u16_at = |o: usize| u16::from_le_bytes([zip[o], zip[o + 1]]) as usize;
+    let u32_at = |o: usize| u32::from_le_bytes([zip[o], zip[o + 1], zip[o + 2], zip[o + 3]]);
+    assert_eq!(u32_at(0), 0x0403_4b50, "a zip local file header");
+    assert_eq!(u16_at(8), 8, "deflate");
+    let (name_len, extra_len) = (u16_at(26), u16_at(28));
+    let name = String::from_utf8(zip[30..30 + name_len].to_vec()).unwrap();
+    let mut out = Vec::new();
+    flate2::read::DeflateDecoder::new(&zip[30 + name_len + extra_len..])
+        .read_to_end(&mut out)
+        .unwrap();
+    let cd = (0..zip.len() - 4)
+        .rev()
+        .find(|&o| u32_at(o) == 0x0201_4b50)
+        .expect("a central directory entry");
+    let mut crc = flate2::Crc::new();
+    crc.update(&out);
+    assert_eq!(crc.sum(), u32_at(cd + 16), "CRC-32 of {name}");
+    assert_eq!(out.len() as u32, u32_at(cd + 24), "size of {name}");
+    (name, out)
+}
+
+/// kineticstoolkit's walk.c3d (inside its zip, tests/data/c3d/kineticstoolkit): the facts of
+/// PROVENANCE.md and what ezc3d 1.7.2 reads (kineticstoolkit/ezc3d_walk.py → .json): rates,
+/// frames from frame 153, labels, four TYPE-2 plates (corners, force, CoP and Tz at each
+/// loaded plate's peak), events, markers.
+#[test]
+fn c3d_kineticstoolkit_walk_from_its_zip() {
+    let zip = std::fs::read(data("kineticstoolkit/walk.c3d.zip")).unwrap();
+    let (name, bytes) = unzip_single(&zip);
+    assert_eq!((name.as_str(), bytes.len()), ("walk.c3d", 4_780_416));
+    let ez: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(data("kineticstoolkit/ezc3d_walk.json")).unwrap(),
+    )
+    .unwrap();
+    let f = |v: &serde_json::Value| v.as_f64().unwrap();
+    let info = c3d::info_bytes(&bytes, "walk.c3d").unwrap();
+    assert_eq!(info.manufacturer, "Vicon Vicon Nexus 2.12.1.133760h");
+    assert_eq!((info.point_rate_hz, info.analog_rate_hz), (100.0, 2000.0));
+    assert_eq!((info.first_frame, info.frames), (153, 221));
+    assert_eq!(info.point_labels.len(), 96);
+    let ez_labels: Vec<&str> = ez["point_labels"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_str().unwrap())
+        .collect();
+    assert_eq!(info.point_labels, ez_labels);
+    assert_eq!(info.analog_labels.len(), 248);
+    assert_eq!(info.plate_types, vec![2, 2, 2, 2]);
+
+    let t = c3d::read_bytes(&bytes, "walk.c3d", &z_up()).unwrap();
+    let m = t.markers.as_ref().unwrap();
+    assert!((m.time.first_time_s - 1.52).abs() < 1e-12);
+    assert_eq!(m.frames(), 221);
+    // Points listed in POINT:ANGLES are angle channels, not markers.
+    assert_eq!(m.labels.len() + t.angles.len(), 96);
+    assert!(t.angle("LKneeAngles").is_some() && m.index_of("LKneeAngles").is_none());
+    for (label, frames) in ez["markers_mm"].as_object().unwrap() {
+        let k = m.index_of(label).unwrap();
+        for (frame, want) in frames.as_object().unwrap() {
+            let got = z_up().to_file(m.positions_m[k][frame.parse::<usize>().unwrap()]);
+            for d in 0..3 {
+                assert!(
+                    (1000.0 * got[d] - f(&want[d])).abs() < 1e-9,
+                    "{label} {frame}"
+                );
+            }
+        }
+    }
+    // Walking speed 0.896 m/s along +Y (PROVENANCE.md): the mean LASI/RASI forward speed.
+    let pelvis_y = |i: usize| {
+        let (l, r) = (m.index_of("LASI").unwrap(), m.index_of("RASI").unwrap());
+        -(m.positions_m[l][i][2] + m.positions_m[r][i][2]) / 2.0 // lab z = −file Y
+    };
+    let speed = (pelvis_y(220) - pelvis_y(0)) / 2.2;
+    assert!((speed - 0.896).abs() < 0.005, "speed {speed}");
+
+    assert_eq!(t.plates.len(), 4);
+    for (k, (p, e)) in t
+        .plates
+        .iter()
+        .zip(ez["plates"].as_array().unwrap())
+        .enumerate()
+    {
+        assert_eq!(p.plate_type, PlateType::SixComponent);
+        assert_eq!(p.channels.len(), 4420);
+        assert!((p.time.first_time_s - 1.52).abs() < 1e-12);
+        assert_eq!(p.origin_m, [0.0; 3]);
+        for (c, want) in p.corners_m.iter().zip(e["corners_mm"].as_array().unwrap()) {
+            let c = z_up().to_file(*c);
+            for d in 0..3 {
+                assert!(
+                    (1000.0 * c[d] - f(&want[d])).abs() < 1e-9,
+                    "plate {k} corners"
+                );
+            }
+        }
+        let w = lab_wrench(p, 20.0).unwrap();
+        if k == 2 {
+            // Plate 3 carries no load.
+            assert!(
+                w.iter()
+                    .all(|x| x.grf_n[1].abs() < 20.0 && x.cop_m[0].is_nan())
+            );
+            continue;
+        }
+        let i = e["peak_sample"].as_u64().unwrap() as usize;
+        let peak = w.iter().map(|x| x.grf_n[1]).fold(f64::MIN, f64::max);
+        assert_eq!(
+            w[i].grf_n[1], peak,
+            "plate {k}: ezc3d's peak sample is ours"
+        );
+        let (g, c) = (z_up().to_file(w[i].grf_n), z_up().to_file(w[i].cop_m));
+        for d in 0..3 {
+            // ezc3d's force is f32 channel data through f64 maths, as ours.
+            assert!(
+                (g[d] - f(&e["force_n"][d])).abs() < 1e-9,
+                "plate {k} force {d}"
+            );
+            assert!(
+                (1000.0 * c[d] - f(&e["cop_mm"][d])).abs() < 1e-9,
+                "plate {k} CoP {d}"
+            );
+        }
+        assert!((1000.0 * w[i].free_moment_nm - f(&e["tz_nmm"][2])).abs() < 1e-7);
+    }
+    // Eight events with sides, on the file's absolute clock.
+    assert_eq!(t.events.len(), 8);
+    for e in ez["events"].as_array().unwrap() {
+        let side: Side = e["context"].as_str().unwrap().parse().unwrap();
+        let (label, time) = (e["label"].as_str().unwrap(), f(&e["time_s"]));
+        assert!(
+            t.events.iter().any(|x| x.label == label
+                && x.side == Some(side)
+                && (x.time_s - time).abs() < 1e-6),
+            "{side} {label} {time}"
+        );
+    }
+}
