@@ -17,6 +17,8 @@
 //! - [`export`]: controller.json for a gait-training robot (both strategies) and back.
 //! - [`scenario`]: the thesis's scenarios — gait stabilisation and speed modulation.
 //! - [`simulate`]: the library side of `gaitlab simulate` (TOML spec → run → rows).
+//! - [`subject`]: subject fitting — coordination patterns and model parameters from a
+//!   subject's analysed data.
 //!
 //! Model, coordinates and every modelling choice: docs/MODEL.md.
 
@@ -34,3 +36,4 @@ pub mod optim;
 pub mod poincare;
 pub mod scenario;
 pub mod simulate;
+pub mod subject;

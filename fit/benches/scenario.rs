@@ -1,0 +1,91 @@
+//! Benchmarks of the thesis's scenarios (docs/PERFORMANCE.md): the full default Scenario I
+//! grid (31 × 31 deviations × 2 controllers × 50 steps) and the default Scenario II sweep
+//! (11 impulses × 2 controllers × 50 steps), on the reference gait G3 (research/biped-spike.md,
+//! prototype contact rules), on rayon's global pool (all cores), plus one surviving 50-step
+//! coordination run (the per-point cost when a gait's whole grid survives).
+
+use gaitlab_fit::biped::{BipedParams, Dynamics, RunOptions};
+use gaitlab_fit::control::Coordination;
+use gaitlab_fit::gait::{Gait, solve_gait};
+use gaitlab_fit::poincare::NewtonOptions;
+use gaitlab_fit::scenario::ControllerKind;
+use gaitlab_fit::scenario::speed::{SpeedSettings, run_speed};
+use gaitlab_fit::scenario::stabilization::{StabilizationSettings, run_point, run_stabilization};
+use std::sync::OnceLock;
+
+fn main() {
+    divan::main();
+}
+
+fn g3() -> &'static Gait {
+    static G: OnceLock<Gait> = OnceLock::new();
+    G.get_or_init(|| {
+        solve_gait(
+            BipedParams::default(),
+            &Coordination::reference(),
+            &Coordination::REFERENCE_SECTION,
+            RunOptions::prototype(),
+            &NewtonOptions::default(),
+        )
+        .expect("G3 solves")
+    })
+}
+
+#[divan::bench(sample_count = 3)]
+fn stabilization_full_default_grid() {
+    let s = StabilizationSettings::default();
+    let r = run_stabilization(divan::black_box(g3()), &s, &|| {}).unwrap();
+    assert_eq!(r.points.len(), 2 * 31 * 31);
+}
+
+#[divan::bench(sample_count = 5)]
+fn speed_default_sweep() {
+    let r = run_speed(divan::black_box(g3()), &SpeedSettings::default()).unwrap();
+    assert_eq!(r.runs.len(), 22);
+}
+
+#[divan::bench(sample_count = 10)]
+fn stabilization_one_surviving_coordination_point() {
+    let g = g3();
+    let dy = Dynamics::new(g.model);
+    let ctrl = g.coordination_controller();
+    let p = run_point(
+        g,
+        &dy,
+        ControllerKind::Coordination,
+        &ctrl,
+        &StabilizationSettings::default(),
+        divan::black_box(0.0),
+        0.0,
+    );
+    assert!(p.survived);
+}
+
+/// The set-point controller's cost per step (divan's items = completed steps): its
+/// zero-order hold restarts the integrator every 1 ms, so a set-point step costs far more than
+/// a coordination step. On G3 every set-point run fails within a few steps; this measures the
+/// nominal run's steps up to that failure.
+#[divan::bench(sample_count = 10)]
+fn setpoint_run_per_step(bencher: divan::Bencher) {
+    let g = g3();
+    let dy = Dynamics::new(g.model);
+    let ctrl = gaitlab_fit::control::Controller::SetPoint(
+        g.setpoint_controller(gaitlab_fit::scenario::SETPOINT_RATE_HZ)
+            .unwrap(),
+    );
+    let s = StabilizationSettings::default();
+    let steps = run_point(g, &dy, ControllerKind::Setpoint, &ctrl, &s, 0.0, 0.0).steps_completed;
+    bencher
+        .counter(divan::counter::ItemsCount::new(steps))
+        .bench(|| {
+            run_point(
+                g,
+                &dy,
+                ControllerKind::Setpoint,
+                &ctrl,
+                &s,
+                divan::black_box(0.0),
+                0.0,
+            )
+        });
+}
