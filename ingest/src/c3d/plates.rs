@@ -96,7 +96,7 @@ fn kistler_cop_polynomial(all: &[f64], i: usize, unit_m: f64) -> Result<Option<[
 pub fn extract(
     l: &Layout,
     b: &Bytes,
-    analog: &[Vec<f64>],
+    analog: &mut [Vec<f64>],
     time: TimeBase,
     axes: &AxisMap,
 ) -> Result<(Vec<ForcePlate>, Vec<usize>), C3dError> {
@@ -144,6 +144,25 @@ pub fn extract(
     let labels = p.strings("FORCE_PLATFORM", "LABELS").unwrap_or_default();
     let cal = p.get("FORCE_PLATFORM", "CAL_MATRIX");
     let cop_poly = p.floats("FORCE_PLATFORM", "FPCOPPOLY").unwrap_or_default();
+
+    // How many plate channel slots name each analog channel. A plate whose channels no other
+    // slot names takes its columns and turns them into its six components in place (no copy, no
+    // fresh pages: half the reader's memory traffic on a plate file); a shared channel is copied.
+    let mut uses = vec![0u32; analog.len()];
+    for (i, t) in types.iter().take(n).enumerate() {
+        let n_ch = match t.round() as i64 {
+            3 => 8,
+            _ => 6,
+        };
+        for k in 0..n_ch.min(stride) {
+            if let Some(&id) = channel_ids.get(stride * i + k)
+                && id >= 1
+                && (id as usize) <= analog.len()
+            {
+                uses[id as usize - 1] += 1;
+            }
+        }
+    }
 
     let mut plates = Vec::with_capacity(n);
     let mut used = Vec::new();
@@ -196,23 +215,25 @@ pub fn extract(
         let origin_m;
         let mut cop_polynomial = None;
         let len = analog[ch[0]].len();
-        let mut out = PlateChannels {
-            fx_n: Vec::with_capacity(len),
-            fy_n: Vec::with_capacity(len),
-            fz_n: Vec::with_capacity(len),
-            mx_nm: Vec::with_capacity(len),
-            my_nm: Vec::with_capacity(len),
-            mz_nm: Vec::with_capacity(len),
-        };
+        // The plate's columns, owned: taken when no other slot names them, else copied. Sample
+        // `s` of the six components is written over sample `s` of the first six columns once
+        // all of the sample's inputs have been read.
+        let mut cols: Vec<Vec<f64>> = ch
+            .iter()
+            .map(|&c| {
+                if uses[c] == 1 {
+                    std::mem::take(&mut analog[c])
+                } else {
+                    analog[c].clone()
+                }
+            })
+            .collect();
         // The file's channels are the plate's reaction on the subject; gaitlab keeps the
         // action on the plate (see the module docs), hence REACTION_SIGN.
-        let mut push = |f: [f64; 3], m: [f64; 3]| {
-            out.fx_n.push(REACTION_SIGN * f[0]);
-            out.fy_n.push(REACTION_SIGN * f[1]);
-            out.fz_n.push(REACTION_SIGN * f[2]);
-            out.mx_nm.push(REACTION_SIGN * m[0]);
-            out.my_nm.push(REACTION_SIGN * m[1]);
-            out.mz_nm.push(REACTION_SIGN * m[2]);
+        let put = |cols: &mut [Vec<f64>], s: usize, f: [f64; 3], m: [f64; 3]| {
+            for (k, x) in [f[0], f[1], f[2], m[0], m[1], m[2]].into_iter().enumerate() {
+                cols[k][s] = REACTION_SIGN * x;
+            }
         };
         match plate_type {
             PlateType::Kistler8 => {
@@ -229,9 +250,7 @@ pub fn extract(
                 org[2] = -org[2].abs();
                 origin_m = [0.0, 0.0, -org[2] * u];
                 let (a, bb) = (org[0] * u, org[1] * u);
-                let cols: Vec<&[f64]> = ch.iter().map(|&c| analog[c].as_slice()).collect();
                 // `s` indexes eight parallel channel columns at once; no single iterator fits.
-                #[allow(clippy::needless_range_loop)]
                 for s in 0..len {
                     let v: [f64; 8] = std::array::from_fn(|k| cols[k][s]);
                     let f = [v[0] + v[1], v[2] + v[3], v[4] + v[5] + v[6] + v[7]];
@@ -240,7 +259,7 @@ pub fn extract(
                         a * (v[5] + v[6] - v[4] - v[7]),
                         bb * (v[1] - v[0]) + a * (v[2] - v[3]),
                     ];
-                    push(f, m);
+                    put(&mut cols, s, f, m);
                 }
             }
             PlateType::SixComponent | PlateType::Calibrated6 => {
@@ -307,21 +326,28 @@ pub fn extract(
                 } else {
                     None
                 };
-                let cols: Vec<&[f64]> = ch.iter().map(|&c| analog[c].as_slice()).collect();
-                // `s` indexes six parallel channel columns at once.
-                #[allow(clippy::needless_range_loop)]
-                for s in 0..len {
-                    let mut v: [f64; 6] = std::array::from_fn(|k| cols[k][s]);
-                    if let Some(m) = &matrix {
-                        let raw = v;
-                        for (row, x) in v.iter_mut().enumerate() {
-                            *x = (0..6).map(|k| m[row][k] * raw[k]).sum();
+                if let Some(m) = &matrix {
+                    // `s` indexes six parallel channel columns at once.
+                    for s in 0..len {
+                        let raw: [f64; 6] = std::array::from_fn(|k| cols[k][s]);
+                        let v: [f64; 6] =
+                            std::array::from_fn(|row| (0..6).map(|k| m[row][k] * raw[k]).sum());
+                        put(
+                            &mut cols,
+                            s,
+                            [v[0] * fu[0], v[1] * fu[1], v[2] * fu[2]],
+                            [v[3] * mu[0], v[4] * mu[1], v[5] * mu[2]],
+                        );
+                    }
+                } else {
+                    // Six independent columns: scale each in place (the same two products per
+                    // value as the matrix branch, so the same bits).
+                    let factors = [fu[0], fu[1], fu[2], mu[0], mu[1], mu[2]];
+                    for (col, unit) in cols.iter_mut().zip(factors) {
+                        for x in col.iter_mut() {
+                            *x = REACTION_SIGN * (*x * unit);
                         }
                     }
-                    push(
-                        [v[0] * fu[0], v[1] * fu[1], v[2] * fu[2]],
-                        [v[3] * mu[0], v[4] * mu[1], v[5] * mu[2]],
-                    );
                 }
             }
         }
@@ -335,7 +361,19 @@ pub fn extract(
             plate_type,
             corners_m: c,
             origin_m,
-            channels: out,
+            channels: {
+                cols.truncate(6);
+                let mut it = cols.into_iter();
+                let mut next = || it.next().unwrap_or_default();
+                PlateChannels {
+                    fx_n: next(),
+                    fy_n: next(),
+                    fz_n: next(),
+                    mx_nm: next(),
+                    my_nm: next(),
+                    mz_nm: next(),
+                }
+            },
             cop_polynomial,
         });
     }

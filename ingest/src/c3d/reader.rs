@@ -462,70 +462,85 @@ pub fn read_trial(bytes: &[u8], file: &str, axes: &AxisMap) -> Result<Trial, C3d
     // `vec![v; n]` builds `v` even for n = 0, so the capacities are taken only for what exists:
     // a file with no points or channels may claim any number of (empty) frames (found by fuzzing).
     let point_capacity = if l.points > 0 { l.frames } else { 0 };
-    let mut positions = vec![Vec::with_capacity(point_capacity); l.points];
+    // One allocation per column, each of its final size (`vec![Vec::with_capacity(n); k]` would
+    // clone the first, and a clone has no spare capacity: k − 1 columns would then grow by
+    // doubling, copying themselves and faulting in fresh pages at every step).
+    let mut positions: Vec<Vec<[f64; 3]>> = (0..l.points)
+        .map(|_| Vec::with_capacity(point_capacity))
+        .collect();
     let n_analog = if l.channels > 0 {
         l.frames * l.samples_per_frame
     } else {
         0
     };
-    let mut analog: Vec<Vec<f64>> = vec![Vec::with_capacity(n_analog); l.channels];
-    let word = if l.float { 4 } else { 2 };
+    let mut analog: Vec<Vec<f64>> = (0..l.channels)
+        .map(|_| Vec::with_capacity(n_analog))
+        .collect();
     // The layout checked that the data section fits in the buffer; a file with no frames may
     // name a data block past its end (found by fuzzing), which is then simply empty.
     let data = bytes
         .get(l.data_offset..l.data_offset + l.frames * l.frame_bytes)
         .unwrap_or(&[]);
-    let value = |chunk: &[u8]| -> f64 {
-        if l.float {
-            p.f32_from([chunk[0], chunk[1], chunk[2], chunk[3]]) as f64
-        } else if l.unsigned_analog {
-            p.u16_from([chunk[0], chunk[1]]) as f64
-        } else {
-            p.i16_from([chunk[0], chunk[1]]) as f64
-        }
+    let mut out = Columns {
+        positions: &mut positions,
+        raw_angles: &mut raw_angles,
+        analog: &mut analog,
     };
-    let int_word = |chunk: &[u8]| p.i16_from([chunk[0], chunk[1]]) as f64;
-    for frame in data.chunks_exact(l.frame_bytes.max(1)).take(l.frames) {
-        let (pts, an) = frame.split_at(l.points * 4 * word);
-        for (k, pt) in pts.chunks_exact(4 * word).enumerate() {
-            // Four words per point (x, y, z, residual), decoded into a stack array: this loop
-            // runs points × frames times, so it must not allocate.
-            let mut w = [0.0f64; 4];
-            for (wi, c) in w.iter_mut().zip(pt.chunks_exact(word)) {
-                *wi = if l.float {
-                    value(c)
-                } else {
-                    int_word(c) * l.point_scale
-                };
+    // One monomorphic decoding loop per word format (each closure below is its own type), so
+    // the per-value conversion is inlined rather than dispatched on the format and processor
+    // for every word. Intel and DEC store integers alike (little-endian); DEC floats are VAX.
+    macro_rules! run {
+        ($point:expr, $analog:expr) => {
+            decode_frames(&l, data, axes, &is_angle, &mut out, $point, $analog)
+        };
+    }
+    let be = p == Processor::Mips;
+    match (l.float, l.unsigned_analog) {
+        (true, _) => {
+            match p {
+                Processor::Intel => run!(
+                    |b: [u8; 4]| f32::from_le_bytes(b) as f64,
+                    |b: [u8; 4]| f32::from_le_bytes(b) as f64
+                ),
+                Processor::Mips => {
+                    run!(
+                        |b: [u8; 4]| f32::from_be_bytes(b) as f64,
+                        |b: [u8; 4]| f32::from_be_bytes(b) as f64
+                    )
+                }
+                Processor::Dec => run!(
+                    |b: [u8; 4]| Processor::Dec.f32_from(b) as f64,
+                    |b: [u8; 4]| Processor::Dec.f32_from(b) as f64
+                ),
             }
-            // The residual word: negative means "not valid" whatever the coordinates say. In
-            // float files it is a float holding the integer word, whose sign is the float's.
-            let residual = if l.float { w[3] } else { int_word(&pt[6..8]) };
-            if is_angle[k] {
-                raw_angles[k].push(if residual < 0.0 {
-                    [f64::NAN; 3]
-                } else {
-                    [w[0], w[1], w[2]]
-                });
-            }
-            let v = if residual < 0.0 {
-                [f64::NAN; 3]
-            } else {
-                axes.to_lab([w[0] * l.unit_m, w[1] * l.unit_m, w[2] * l.unit_m])
-            };
-            positions[k].push(v);
         }
-        for sample in an
-            .chunks_exact((l.channels * word).max(1))
-            .take(l.samples_per_frame)
-        {
-            for (c, raw) in sample.chunks_exact(word).enumerate() {
-                analog[c].push((value(raw) - l.analog_offset[c]) * l.analog_scale[c] * l.gen_scale);
-            }
+        (false, false) if be => {
+            run!(
+                |b: [u8; 2]| i16::from_be_bytes(b) as f64,
+                |b: [u8; 2]| i16::from_be_bytes(b) as f64
+            )
+        }
+        (false, false) => {
+            run!(
+                |b: [u8; 2]| i16::from_le_bytes(b) as f64,
+                |b: [u8; 2]| i16::from_le_bytes(b) as f64
+            )
+        }
+        (false, true) if be => {
+            run!(
+                |b: [u8; 2]| i16::from_be_bytes(b) as f64,
+                |b: [u8; 2]| u16::from_be_bytes(b) as f64
+            )
+        }
+        (false, true) => {
+            run!(
+                |b: [u8; 2]| i16::from_le_bytes(b) as f64,
+                |b: [u8; 2]| u16::from_le_bytes(b) as f64
+            )
         }
     }
 
-    let (plates, used) = plates::extract(&l, &b, &analog, analog_time, axes)?;
+    let (plates, used) = plates::extract(&l, &b, &mut analog, analog_time, axes)?;
     let analogs = analog
         .into_iter()
         .enumerate()
@@ -574,4 +589,74 @@ pub fn read_trial(bytes: &[u8], file: &str, axes: &AxisMap) -> Result<Trial, C3d
         events: read_events(&l),
         angles,
     })
+}
+
+/// Where the data section's values go: per point its lab-frame positions (and, for angle
+/// points, the raw values), per analog channel its scaled samples.
+struct Columns<'a> {
+    positions: &'a mut [Vec<[f64; 3]>],
+    raw_angles: &'a mut [Vec<[f64; 3]>],
+    analog: &'a mut [Vec<f64>],
+}
+
+/// Decodes every frame of the data section. `point_word` reads a point word as stored (a float
+/// file's coordinate, or an integer file's 16-bit word before POINT:SCALE), `analog_word` an
+/// analog word as stored (before OFFSET, SCALE and GEN_SCALE); `W` is the word size.
+fn decode_frames<const W: usize>(
+    l: &Layout,
+    data: &[u8],
+    axes: &AxisMap,
+    is_angle: &[bool],
+    out: &mut Columns,
+    point_word: impl Fn([u8; W]) -> f64,
+    analog_word: impl Fn([u8; W]) -> f64,
+) {
+    let arr = |c: &[u8]| -> [u8; W] { std::array::from_fn(|i| c[i]) };
+    for frame in data.chunks_exact(l.frame_bytes.max(1)).take(l.frames) {
+        let (pts, an) = frame.split_at(l.points * 4 * W);
+        for (k, pt) in pts.chunks_exact(4 * W).enumerate() {
+            // Four words per point (x, y, z, residual), decoded into a stack array: this loop
+            // runs points × frames times, so it must not allocate.
+            let mut w = [0.0f64; 4];
+            for (wi, c) in w.iter_mut().zip(pt.chunks_exact(W)) {
+                *wi = if l.float {
+                    point_word(arr(c))
+                } else {
+                    point_word(arr(c)) * l.point_scale
+                };
+            }
+            // The residual word: negative means "not valid" whatever the coordinates say. In
+            // float files it is a float holding the integer word, whose sign is the float's.
+            let residual = if l.float {
+                w[3]
+            } else {
+                point_word(arr(&pt[3 * W..]))
+            };
+            if is_angle[k] {
+                out.raw_angles[k].push(if residual < 0.0 {
+                    [f64::NAN; 3]
+                } else {
+                    [w[0], w[1], w[2]]
+                });
+            }
+            let v = if residual < 0.0 {
+                [f64::NAN; 3]
+            } else {
+                axes.to_lab([w[0] * l.unit_m, w[1] * l.unit_m, w[2] * l.unit_m])
+            };
+            out.positions[k].push(v);
+        }
+        for sample in an
+            .chunks_exact((l.channels * W).max(1))
+            .take(l.samples_per_frame)
+        {
+            for ((raw, col), (off, scale)) in sample
+                .chunks_exact(W)
+                .zip(out.analog.iter_mut())
+                .zip(l.analog_offset.iter().zip(&l.analog_scale))
+            {
+                col.push((analog_word(arr(raw)) - off) * scale * l.gen_scale);
+            }
+        }
+    }
 }
