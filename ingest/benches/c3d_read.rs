@@ -1,7 +1,8 @@
 //! Reading a 60 s treadmill C3D: two 6-component plates at 2000 Hz and 20 markers at 100 Hz
-//! (≈ 16 MB), the size a gait lab's trial has. `cargo bench -p gaitlab-ingest --bench c3d_read`;
-//! the file is written by our writer into a temp dir first (also kept as
-//! $TMPDIR/gaitlab-bench-60s.c3d so ezc3d can read the same bytes; docs/PERFORMANCE.md).
+//! (7.7 MB as a float C3D), the size a gait lab's trial has.
+//! `cargo bench -p gaitlab-ingest --bench c3d_read`; the file is written by our writer into a
+//! temp dir first (also kept as $TMPDIR/gaitlab-bench-60s.c3d so ezc3d can read the same bytes;
+//! docs/PERFORMANCE.md, docs/perf/c3d_vs_ezc3d.sh).
 
 use gaitlab_ingest::frame::AxisMap;
 use gaitlab_ingest::trial::{ForcePlate, MarkerSet, PlateChannels, PlateType, TimeBase, Trial};
