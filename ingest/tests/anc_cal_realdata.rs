@@ -307,3 +307,30 @@ fn session_trial_of_trc_anc_and_cal() {
         }
     }
 }
+
+/// Gait.anc and Forcepla.cal cut anywhere, or with bytes overwritten, give errors — never a
+/// panic (a cut that falls on a line end of the CAL's last plate may still be a complete file).
+#[test]
+fn anc_and_cal_cut_or_corrupted_never_panic() {
+    let anc_text = std::fs::read_to_string(data("Gait.anc")).unwrap();
+    let cal_text = std::fs::read_to_string(data("Forcepla.cal")).unwrap();
+    let p = Path::new("x.anc");
+    for cut in (0..anc_text.len())
+        .step_by(anc_text.len() / 40)
+        .chain(0..600)
+    {
+        if !anc_text.is_char_boundary(cut) {
+            continue;
+        }
+        assert!(anc::parse(p, &anc_text[..cut]).is_err(), "cut at {cut}");
+    }
+    for cut in 0..cal_text.len() {
+        let _ = cal::parse(Path::new("x.cal"), &cal_text[..cut]);
+    }
+    let mut bytes = anc_text.clone().into_bytes();
+    for (k, i) in (0..bytes.len()).step_by(9973).enumerate() {
+        bytes[i] = b"x\t-.9\n"[k % 6];
+        let s = String::from_utf8_lossy(&bytes);
+        let _ = anc::parse(p, &s);
+    }
+}
