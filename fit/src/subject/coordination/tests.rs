@@ -213,3 +213,41 @@ fn sample_session_s01_fits_with_small_residuals() {
     assert!(f.coordination.assisted.theta_end_rad > f.coordination.assisted.theta_start_rad);
     assert!(f.coordination.unassisted.theta_end_rad > f.coordination.unassisted.theta_start_rad);
 }
+
+#[test]
+fn every_bundled_synthetic_subject_baseline_fits() {
+    // S01 (C3D), S02 (TRC + force CSV), S03 (MCAP), each with its own push-off side and
+    // measured segment lengths. Measured RMS (deg, assisted hip / knee / unassisted hip):
+    // S01 1.46 / 1.50 / 0.94, S02 1.55 / 1.50 / 0.85, S03 1.39 / 1.46 / 0.96; the faster trials
+    // fit within 2.2°. The 2° threshold as above.
+    use gaitlab_analysis::pipeline::{AnalysisSettings, analyse_trial};
+    for id in ["S01", "S02", "S03"] {
+        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("../sample_data/sessions")
+            .join(id);
+        let session = gaitlab_ingest::session::load_session(&dir).unwrap();
+        let subject = &session.config.subject;
+        let cfg = session
+            .config
+            .trials
+            .iter()
+            .find(|t| t.name == "Baseline")
+            .unwrap();
+        let trial = gaitlab_ingest::read::read_trial(&session, cfg).unwrap();
+        let a = analyse_trial(
+            &trial,
+            cfg,
+            subject,
+            &session.config.lab,
+            &AnalysisSettings::default(),
+        )
+        .unwrap();
+        let seg = subject.segment_lengths_m.as_ref().unwrap();
+        let side = assisted_side(subject.pushoff_side, None);
+        let m = measured_coordination(&a, side, seg.thigh.unwrap(), seg.shank.unwrap()).unwrap();
+        let f = fit_coordination(&m, &FitOptions::default(), Gains::default()).unwrap();
+        for r in &f.residuals {
+            assert!(r.rms_deg < 2.0, "{id} {}: {}", r.joint, r.rms_deg);
+        }
+    }
+}
