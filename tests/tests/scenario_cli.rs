@@ -109,6 +109,29 @@ fn stabilization_writes_a_consistent_grid_and_maps() {
         let (w, h) = png_size(&out.join(format!("stabilization_{name}.png")));
         assert_eq!((w, h), (1640, 1280));
     }
+    // one thread gives the same results as two
+    let out1 = d.path().join("stab1");
+    let o = gaitlab(&[
+        "scenario",
+        "stabilization",
+        "--gait",
+        &g,
+        "--out",
+        out1.to_str().unwrap(),
+        "--steps",
+        "6",
+        "--hip-range",
+        "-5:5:5",
+        "--knee-range",
+        "-3:3:3",
+        "--jobs",
+        "1",
+        "--quiet",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let j1 = read_json(&out1.join("stabilization.json"));
+    assert_eq!(j1["points"], j["points"]);
+    assert_eq!(j1["controllers"], j["controllers"]);
 }
 
 #[test]
