@@ -12,4 +12,5 @@ pub use dynamics::{Dynamics, Factor, Mode, NQ, Terms, Toes};
 pub use params::{BipedParams, ParamsError};
 pub use sim::{
     Failure, FailureKind, PhaseName, RunOptions, RunResult, Sample, Simulator, StepRecord,
+    Touchdown,
 };

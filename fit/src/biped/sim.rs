@@ -45,6 +45,10 @@ pub struct RunOptions {
     pub knee_deviation_deg: f64,
     /// Push-off impulse at UL along the unassisted leg [body-weight seconds].
     pub push_off_bw_s: f64,
+    /// If > 0: instead of a fixed period, record this many samples per phase at equal
+    /// fractions of its duration, both ends included (samples then move smoothly with the
+    /// gait's parameters, which gait design's finite differences need).
+    pub samples_per_phase: usize,
     /// First step (0-based, counting every step) at whose UL the push-off is applied.
     pub push_off_from_step: usize,
     /// A phase longer than this is a step timeout [s].
@@ -79,6 +83,7 @@ impl Default for RunOptions {
             hip_deviation_pct: 0.0,
             knee_deviation_deg: 0.0,
             push_off_bw_s: 0.0,
+            samples_per_phase: 0,
             push_off_from_step: 0,
             phase_timeout_s: 3.0,
             contact_checks: true,
@@ -182,6 +187,66 @@ pub struct StepRecord {
     pub push_off_ns: f64,
     /// Actuation effort Σ∫u² dt over the step [N² m² s] (the design cost's integrand, eq. 55).
     pub effort_nm2_s: f64,
+    /// Touchdown of this step (flat fields so the steps stay one table row; see [`Touchdown`]).
+    pub touchdown_foot_vy_m_s: f64,
+    /// Knee flexion at touchdown [deg].
+    pub touchdown_knee_deg: f64,
+    /// Ground impulse on the landing foot, forward [N s].
+    pub touchdown_impulse_x_n_s: f64,
+    /// Ground impulse on the landing foot, up [N s].
+    pub touchdown_impulse_y_n_s: f64,
+    /// r̈ of the landing leg right after the impact [m/s²].
+    pub touchdown_leading_leg_rdd_m_s2: f64,
+    /// Vertical GRF of the trailing leg right after the impact [N].
+    pub touchdown_trailing_grf_y_n: f64,
+}
+
+impl StepRecord {
+    /// The touchdown fields as one value.
+    pub fn touchdown(&self) -> Touchdown {
+        Touchdown {
+            foot_vy_m_s: self.touchdown_foot_vy_m_s,
+            knee_deg: self.touchdown_knee_deg,
+            impulse_n_s: [self.touchdown_impulse_x_n_s, self.touchdown_impulse_y_n_s],
+            leading_leg_rdd_m_s2: self.touchdown_leading_leg_rdd_m_s2,
+            trailing_grf_y_n: self.touchdown_trailing_grf_y_n,
+        }
+    }
+}
+
+/// The state around a touchdown impact.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Touchdown {
+    /// Vertical foot velocity just before the impact [m/s] (negative: descending).
+    pub foot_vy_m_s: f64,
+    /// Knee flexion at touchdown [deg] (0 for the kneeless unassisted leg).
+    pub knee_deg: f64,
+    /// Impulse of the ground on the landing foot (x, y) [N s].
+    pub impulse_n_s: [f64; 2],
+    /// r̈ of the landing leg right after the impact [m/s²]; < 0 means it starts to load.
+    pub leading_leg_rdd_m_s2: f64,
+    /// Vertical GRF of the trailing leg right after the impact [N].
+    pub trailing_grf_y_n: f64,
+}
+
+fn touchdown_record(
+    dom: &BipedDomain,
+    y: &[f64; NX],
+    foot_jac: &[[f64; NQ]; 2],
+    qd_minus: &[f64; NQ],
+    knee_deg: f64,
+    impulse: [f64; 2],
+) -> Touchdown {
+    let vy: f64 = (0..NQ).map(|i| foot_jac[1][i] * qd_minus[i]).sum();
+    let ev = dom.eval(y);
+    let trailing = dom.grf(&ev, y, dom.trailing_unassisted).unwrap_or([0.0; 2]);
+    Touchdown {
+        foot_vy_m_s: vy,
+        knee_deg,
+        impulse_n_s: impulse,
+        leading_leg_rdd_m_s2: dom.leading_leg_acceleration(y),
+        trailing_grf_y_n: trailing[1],
+    }
 }
 
 /// What went wrong.
@@ -277,9 +342,33 @@ struct Recorder {
     period: f64,
     bw: f64,
     events: Vec<f64>,
+    per_phase: usize,
+    dense: Vec<DenseStep<NX>>,
 }
 
 impl Recorder {
+    /// Per-phase sampling: the phase [t0, te] at `per_phase` equal fractions.
+    fn flush_phase(&mut self, dom: &BipedDomain, t0: f64, te: f64) {
+        let n = self.per_phase;
+        let mut k = 0;
+        for i in 0..n {
+            let t = if n == 1 {
+                te
+            } else {
+                t0 + (te - t0) * i as f64 / (n - 1) as f64
+            };
+            while k + 1 < self.dense.len() && self.dense[k].t1() < t {
+                k += 1;
+            }
+            if let Some(d) = self.dense.get(k) {
+                let y = d.eval(t.clamp(d.t0, d.t1()));
+                let s = sample(dom, &y, t, self.phase, self.step, self.bw);
+                self.samples.push(s);
+            }
+        }
+        self.dense.clear();
+    }
+
     fn observe(&mut self, dom: &BipedDomain, d: &DenseStep<NX>, t_stop: f64) {
         // peaks at the end of every accepted step (the evaluation there is cached)
         {
@@ -292,6 +381,10 @@ impl Recorder {
             for i in 0..3 {
                 self.peaks[i] = self.peaks[i].max(ev.u[i].abs());
             }
+        }
+        if self.per_phase > 0 {
+            self.dense.push(*d);
+            return;
         }
         if self.period <= 0.0 {
             return;
@@ -467,6 +560,7 @@ impl<'a> Simulator<'a> {
         };
         rec.phase = name;
         rec.step = step;
+        rec.dense.clear();
         let ev = EventSettings::default();
         let end = run_domain(
             dom,
@@ -492,6 +586,9 @@ impl<'a> Simulator<'a> {
                 let k = dom.guard_kind(e.guard);
                 rec.events.push(e.value);
                 if k == terminal {
+                    if rec.per_phase > 0 {
+                        rec.flush_phase(dom, t0, e.t);
+                    }
                     Ok(PhaseOut { t: e.t, y: e.y })
                 } else {
                     Err(fail(kind_of_guard(k), e.t))
@@ -515,6 +612,8 @@ impl<'a> Simulator<'a> {
             period: self.opts.sample_period_s,
             bw,
             events: Vec::new(),
+            per_phase: self.opts.samples_per_phase,
+            dense: Vec::new(),
         };
         let result = self.run_inner(s, &mut rec, &mut out);
         out.samples = rec.samples;
@@ -627,7 +726,7 @@ impl<'a> Simulator<'a> {
             )?;
             let (q1, qd1) = split(&ai.y);
             extra = [ai.y[2 * NQ], ai.y[2 * NQ + 1]];
-            let foot = self.dy.assisted_foot(&q1).0;
+            let (foot, foot_jac) = self.dy.assisted_foot(&q1);
             if foot[0] <= q1[0] {
                 return Err(fail_at(FailureKind::ToeScuff, ai.t, PhaseName::AS));
             }
@@ -642,9 +741,15 @@ impl<'a> Simulator<'a> {
             let (toes1, qds, qdds) = as_to_ds(&toes, &q1, &imp.qd_plus, foot[0]);
             toes = toes1;
             let mut dom = self.double_stance(toes, true);
-            if self.opts.contact_checks
-                && dom.leading_leg_acceleration(&pack(&qds, &qdds, &extra)) > 0.0
-            {
+            let td_a = touchdown_record(
+                &dom,
+                &pack(&qds, &qdds, &extra),
+                &foot_jac,
+                &qd1,
+                (q1[3] - q1[2]).to_degrees(),
+                imp.foot_impulse,
+            );
+            if self.opts.contact_checks && td_a.leading_leg_rdd_m_s2 > 0.0 {
                 return Err(fail_at(
                     FailureKind::Flight { unassisted: false },
                     ai.t,
@@ -688,6 +793,12 @@ impl<'a> Simulator<'a> {
                 impact_loss_j: imp.kinetic_before - imp.kinetic_after,
                 push_off_ns: push,
                 effort_nm2_s: ul.y[2 * NQ + 1] - effort_at_step_start,
+                touchdown_foot_vy_m_s: td_a.foot_vy_m_s,
+                touchdown_knee_deg: td_a.knee_deg,
+                touchdown_impulse_x_n_s: td_a.impulse_n_s[0],
+                touchdown_impulse_y_n_s: td_a.impulse_n_s[1],
+                touchdown_leading_leg_rdd_m_s2: td_a.leading_leg_rdd_m_s2,
+                touchdown_trailing_grf_y_n: td_a.trailing_grf_y_n,
             });
             effort_at_step_start = ul.y[2 * NQ + 1];
             t = ul.t;
@@ -738,7 +849,7 @@ impl<'a> Simulator<'a> {
             )?;
             let (q3, qd3) = split(&ui.y);
             extra = [ui.y[2 * NQ], ui.y[2 * NQ + 1]];
-            let foot = self.dy.unassisted_foot(&q3).0;
+            let (foot, foot_jac) = self.dy.unassisted_foot(&q3);
             let imp = self.dy.unassisted_impact(&toes, &q3, &qd3).ok_or(fail_at(
                 FailureKind::SingularImpact,
                 ui.t,
@@ -750,9 +861,15 @@ impl<'a> Simulator<'a> {
             let (toes2, qds, qdds) = us_to_ds(&toes, &q3, &imp.qd_plus, foot[0]);
             toes = toes2;
             let mut dom = self.double_stance(toes, false);
-            if self.opts.contact_checks
-                && dom.leading_leg_acceleration(&pack(&qds, &qdds, &extra)) > 0.0
-            {
+            let td_u = touchdown_record(
+                &dom,
+                &pack(&qds, &qdds, &extra),
+                &foot_jac,
+                &qd3,
+                0.0,
+                imp.foot_impulse,
+            );
+            if self.opts.contact_checks && td_u.leading_leg_rdd_m_s2 > 0.0 {
                 return Err(fail_at(
                     FailureKind::Flight { unassisted: true },
                     ui.t,
@@ -786,6 +903,12 @@ impl<'a> Simulator<'a> {
                 impact_loss_j: imp.kinetic_before - imp.kinetic_after,
                 push_off_ns: 0.0,
                 effort_nm2_s: al.y[2 * NQ + 1] - effort_at_step_start,
+                touchdown_foot_vy_m_s: td_u.foot_vy_m_s,
+                touchdown_knee_deg: td_u.knee_deg,
+                touchdown_impulse_x_n_s: td_u.impulse_n_s[0],
+                touchdown_impulse_y_n_s: td_u.impulse_n_s[1],
+                touchdown_leading_leg_rdd_m_s2: td_u.leading_leg_rdd_m_s2,
+                touchdown_trailing_grf_y_n: td_u.trailing_grf_y_n,
             });
             effort_at_step_start = al.y[2 * NQ + 1];
             out.sections

@@ -119,6 +119,11 @@ pub fn solve_gait(
     evaluate_frozen(model, frozen, x, opts, newton)
 }
 
+/// The coordination controller with the patterns of a run frozen (α_0, α_1, θ_s as matched).
+pub fn freeze_run(c: &Coordination, r: &RunResult) -> Option<Controller> {
+    freeze(c, &r.swings)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

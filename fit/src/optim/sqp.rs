@@ -86,6 +86,8 @@ pub struct SqpSettings {
     pub fd_step: f64,
     /// Initial ℓ1 penalty weight.
     pub rho_initial: f64,
+    /// Largest ℓ1 penalty weight the elastic mode grows to.
+    pub rho_max: f64,
     /// Largest step per coordinate (keeps the QP bounded when B is poor).
     pub max_step: f64,
     /// Armijo fraction of the predicted reduction.
@@ -103,6 +105,7 @@ impl Default for SqpSettings {
             tol_step: 1e-12,
             fd_step: 1e-6,
             rho_initial: 10.0,
+            rho_max: 1e8,
             max_step: 1e3,
             armijo: 1e-4,
             min_alpha: 1e-10,
@@ -475,8 +478,11 @@ pub fn solve<P: Problem>(
     let mut status = SqpStatus::MaxIterations;
 
     for it in 0..s.max_iterations {
-        // QP step; grow ρ while the multipliers sit at it and the elastic variables are used.
-        let mut qp = None;
+        // QP step; grow ρ while the multipliers sit at it, the elastic variables are used and a
+        // larger ρ still buys a smaller linearised violation. When the step bound (not ρ)
+        // limits how far the linearisation can be satisfied, a larger ρ changes nothing but
+        // the scaling, so the previous ρ is kept (else ρ would explode far from feasibility).
+        let mut qp: Option<QpStep> = None;
         for _ in 0..6 {
             let Some(step) = solve_qp(&b, &g, &e, &x, &lo, &hi, rho, s.max_step) else {
                 break;
@@ -488,8 +494,14 @@ pub fn solve<P: Problem>(
                 .fold(0.0f64, |m, l| m.max(l.abs()));
             let elastic = step.elastic_residual > 1e-9 * (1.0 + violation_l1(&e));
             let at_bound = lam_max > 0.99 * rho;
+            if let Some(prev) = &qp
+                && step.elastic_residual > 0.99 * prev.elastic_residual
+            {
+                rho /= 10.0;
+                break;
+            }
             qp = Some(step);
-            if elastic && at_bound {
+            if elastic && at_bound && rho < s.rho_max {
                 rho *= 10.0;
             } else {
                 break;
@@ -501,12 +513,15 @@ pub fn solve<P: Problem>(
         };
         lambda_eq.clone_from(&step.lambda_eq);
         lambda_ineq.clone_from(&step.lambda_ineq);
-        // Keep ρ above the multipliers so the merit function is exact.
+        // Keep ρ above the multipliers so the merit function is exact — unless the step is
+        // elastic, where multipliers at ρ only reflect the penalty itself.
         let lam_max = lambda_eq
             .iter()
             .chain(&lambda_ineq)
             .fold(0.0f64, |m, l| m.max(l.abs()));
-        rho = rho.max(2.0 * lam_max);
+        if step.elastic_residual <= 1e-9 * (1.0 + violation_l1(&e)) {
+            rho = rho.max(2.0 * lam_max);
+        }
 
         let mut grad_l = lagrangian_gradient(&g, &lambda_eq, &lambda_ineq);
         grad_l

@@ -1,0 +1,568 @@
+//! Gait design (thesis §2.3.3): the coordination patterns and the fixed point that minimise
+//! the actuation cost per distance (eq. 55) subject to periodicity, stability, a target speed
+//! and the physical constraints of walking, solved with the SQP of [`crate::optim::sqp`].
+//!
+//! Decision vector z (17 numbers, [`Layout`]): the section state x = (x − z_U, y, ẋ, ẏ) on
+//! S_AL (4); AS hip α_2..α_5 (4) and knee α_2..α_4 (3; α_5 = 0 so the pattern ends with a
+//! straight knee), θ_f of AS (1); US hip α_2..α_5 (4), θ_f of US (1). Periodicity P(x) = x is
+//! an equality (NEC1). α_0, α_1 and θ_s are matched to the state at the start of each swing
+//! (`match_start`), so the output error is zero on the orbit and the knee follows its Bézier
+//! curve exactly: the convex-hull bound α_knee ≥ 0 is then exactly "no hyperextension".
+//!
+//! Extremes over a cycle (peak torque, least GRF, least clearance) are taken as
+//! Kreisselmeier–Steinhauser aggregates — a smooth, conservative max — of samples at fixed
+//! fractions of each phase: on a fixed time grid, samples cross phase boundaries as z changes
+//! and a plain max switches its arg-max, which gave finite differences kinks to trip on
+//! (measured: the plain peak's derivative changed sign between steps 1e-4 and 1e-5).
+//!
+//! The design runs with the prototype's contact rules (`contact_checks = false`) and states
+//! every physical condition as a constraint instead, because a rule that ends the run (a scuff,
+//! a pulled spring) makes the functions non-evaluable and gives the optimiser no gradient to
+//! follow out of it. The final gait is re-evaluated with the checks on.
+
+use super::file::Gait;
+use super::solve::{SolveError, cycle, cycle_cost, solve_gait};
+use crate::biped::{BipedParams, Dynamics, PhaseName, RunOptions, RunResult, Simulator};
+use crate::control::{Controller, Coordination, Gains, SwingPattern};
+use crate::gait::freeze_run;
+use crate::optim::sqp::{
+    Evaluation, IterationRecord, NotEvaluable, Problem, SqpResult, SqpSettings, SqpStatus, Start,
+    solve,
+};
+use crate::poincare::{NewtonOptions, jacobian};
+use serde::{Deserialize, Serialize};
+
+/// Kreisselmeier–Steinhauser aggregate: a smooth upper bound of max(v) within ln(n)/k of it.
+pub fn ks_max(v: impl Iterator<Item = f64> + Clone, k: f64) -> f64 {
+    let m = v.clone().fold(f64::NEG_INFINITY, f64::max);
+    if !m.is_finite() {
+        return m;
+    }
+    m + v.map(|x| (k * (x - m)).exp()).sum::<f64>().ln() / k
+}
+
+/// Power of the Gelfand bound used for NEC2.
+pub const GELFAND_POWER_LOG2: u32 = 6;
+
+/// A smooth upper bound of the spectral radius: ‖J^k‖_F^{1/k} with k = 2^6 = 64 (Gelfand's
+/// formula; ρ ≤ ‖J^k‖^{1/k} for every k, → ρ as k → ∞). The spectral radius itself is the max of
+/// |λ_i| and has a kink wherever two eigenvalues trade places as the largest, which stalled
+/// the line search; the bound is smooth in J and also limits the transient growth over k
+/// cycles that a non-normal J allows (research/biped-spike.md: entries up to 51 at ρ = 0.86).
+pub fn spectral_bound(jac: &nalgebra::DMatrix<f64>) -> f64 {
+    let mut m = jac.clone();
+    let mut log_norm = 0.0;
+    for _ in 0..GELFAND_POWER_LOG2 {
+        m = &m * &m;
+        let n = m.norm();
+        if n == 0.0 || !n.is_finite() {
+            return if n == 0.0 { 0.0 } else { f64::INFINITY };
+        }
+        log_norm = 2.0 * log_norm + n.ln();
+        m /= n;
+    }
+    (log_norm / f64::from(1u32 << GELFAND_POWER_LOG2)).exp()
+}
+
+/// Smooth lower bound of min(v) (−KS of −v).
+pub fn ks_min(v: impl Iterator<Item = f64> + Clone, k: f64) -> f64 {
+    -ks_max(v.map(|x| -x), k)
+}
+
+/// Table 2 of the thesis (the nominal gait of the Table 1 model).
+pub mod table2 {
+    /// Speed [m/s] as printed (0.5 m × 101.5 / 60 s gives 0.846; see docs/RESULTS.md).
+    pub const SPEED_M_S: f64 = 0.865;
+    /// Step length [m].
+    pub const STEP_LENGTH_M: f64 = 0.5;
+    /// Cadence [steps/min].
+    pub const CADENCE_STEPS_MIN: f64 = 101.5;
+    /// Stance [% of the cycle].
+    pub const STANCE_PCT: f64 = 63.0;
+    /// Peak hip flexion [deg].
+    pub const PEAK_HIP_DEG: f64 = 32.7;
+    /// Peak knee flexion [deg].
+    pub const PEAK_KNEE_DEG: f64 = 62.2;
+}
+
+/// Design targets and limits.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct DesignSettings {
+    /// Average speed (NEC3) [m/s].
+    pub speed_m_s: f64,
+    /// Mean step length [m]; `None` leaves it free.
+    pub step_length_m: Option<f64>,
+    /// Spectral radius ≤ 1 − margin (NEC2).
+    pub stability_margin: f64,
+    /// Smallest vertical GRF of a loaded stance leg, body weights (NIC1).
+    pub min_grf_bw: f64,
+    /// Smallest vertical GRF of the trailing leg right after a touchdown, body weights (NIC2).
+    pub min_trailing_grf_bw: f64,
+    /// Swing-foot clearance through mid-swing [m].
+    pub min_clearance_m: f64,
+    /// Mid-swing window for the clearance, fractions of the swing time.
+    pub clearance_window: [f64; 2],
+    /// Smallest downward foot speed at touchdown [m/s] (transversal touchdown).
+    pub min_touchdown_speed_m_s: f64,
+    /// How fast a landing leg must start to compress, −r̈ right after the impact [m/s²]
+    /// (a margin from r̈ = 0, where the leg would not load and the model changes behaviour).
+    pub min_landing_rdd_m_s2: f64,
+    /// Largest |u| of any joint [N m].
+    pub max_torque_nm: f64,
+    /// Integration tolerance during the design.
+    pub tolerance: f64,
+    /// SQP iteration limit.
+    pub max_iterations: usize,
+}
+
+impl Default for DesignSettings {
+    fn default() -> Self {
+        Self {
+            speed_m_s: table2::SPEED_M_S,
+            step_length_m: Some(table2::STEP_LENGTH_M),
+            stability_margin: 0.1,
+            min_grf_bw: 0.0,
+            min_trailing_grf_bw: 0.05,
+            min_clearance_m: 0.01,
+            clearance_window: [0.25, 0.75],
+            min_touchdown_speed_m_s: 0.05,
+            min_landing_rdd_m_s2: 1.0,
+            max_torque_nm: 100.0,
+            tolerance: 1e-11,
+            max_iterations: 150,
+        }
+    }
+}
+
+/// Where each design variable sits in z.
+pub struct Layout;
+
+impl Layout {
+    pub const SECTION: std::ops::Range<usize> = 0..4;
+    pub const AS_HIP: std::ops::Range<usize> = 4..8;
+    pub const AS_KNEE: std::ops::Range<usize> = 8..11;
+    pub const AS_THETA_F: usize = 11;
+    pub const US_HIP: std::ops::Range<usize> = 12..16;
+    pub const US_THETA_F: usize = 16;
+    pub const N: usize = 17;
+}
+
+/// z of a coordination (its α_2.. and θ_f) and a section state.
+pub fn encode(c: &Coordination, x: &[f64; 4]) -> Vec<f64> {
+    let mut z = vec![0.0; Layout::N];
+    z[Layout::SECTION].copy_from_slice(x);
+    z[Layout::AS_HIP].copy_from_slice(&c.assisted.coefficients[0][2..6]);
+    z[Layout::AS_KNEE].copy_from_slice(&c.assisted.coefficients[1][2..5]);
+    z[Layout::AS_THETA_F] = c.assisted.theta_end_rad;
+    z[Layout::US_HIP].copy_from_slice(&c.unassisted.coefficients[0][2..6]);
+    z[Layout::US_THETA_F] = c.unassisted.theta_end_rad;
+    z
+}
+
+/// Coordination (patterns re-matched at each swing start) and section state of z.
+pub fn decode(z: &[f64], gains: Gains) -> (Coordination, [f64; 4]) {
+    let row = |r: &[f64]| {
+        let mut v = vec![0.0, 0.0];
+        v.extend_from_slice(r);
+        v
+    };
+    let mut knee = row(&z[Layout::AS_KNEE]);
+    knee.push(0.0);
+    let c = Coordination {
+        assisted: SwingPattern {
+            coefficients: vec![row(&z[Layout::AS_HIP]), knee],
+            theta_start_rad: 0.0,
+            theta_end_rad: z[Layout::AS_THETA_F],
+            match_start: true,
+        },
+        unassisted: SwingPattern {
+            coefficients: vec![row(&z[Layout::US_HIP])],
+            theta_start_rad: 0.0,
+            theta_end_rad: z[Layout::US_THETA_F],
+            match_start: true,
+        },
+        gains,
+        torque_limit_nm: None,
+    };
+    (c, [z[0], z[1], z[2], z[3]])
+}
+
+/// Names of the constraints, in the order of [`Evaluation::eq`] and [`Evaluation::ineq`].
+pub fn constraint_names(s: &DesignSettings) -> (Vec<&'static str>, Vec<&'static str>) {
+    let mut eq = vec![
+        "periodicity x",
+        "periodicity y",
+        "periodicity vx",
+        "periodicity vy",
+        "speed",
+    ];
+    if s.step_length_m.is_some() {
+        eq.push("step length");
+    }
+    let ineq = vec![
+        "spectral radius",
+        "min GRF assisted",
+        "min GRF unassisted",
+        "friction assisted",
+        "friction unassisted",
+        "clearance assisted foot",
+        "touchdown speed AI",
+        "touchdown speed UI",
+        "impulse friction AI",
+        "impulse friction UI",
+        "landing leg loads AI",
+        "landing leg loads UI",
+        "trailing GRF after AI",
+        "trailing GRF after UI",
+        "peak |u1|",
+        "peak |u2|",
+        "peak |u3|",
+    ];
+    (eq, ineq)
+}
+
+/// Samples per phase for the design's cycle functions (equal fractions of each phase, so they
+/// move smoothly with z; see `RunOptions::samples_per_phase`).
+pub const SAMPLES_PER_PHASE: usize = 60;
+
+/// Scale of the cost (N² m s): keeps f of order 1 for the SQP's tolerances.
+const COST_SCALE: f64 = 1e-4;
+
+/// Everything one evaluation computes (kept for reporting which constraints bind).
+#[derive(Debug, Clone)]
+pub struct DesignPoint {
+    pub value: Evaluation,
+    /// The fixed point x*(z).
+    pub section: [f64; 4],
+    pub run: RunResult,
+    pub spectral_radius: f64,
+}
+
+/// The design problem for one model.
+pub struct GaitDesign {
+    pub model: BipedParams,
+    pub dy: Dynamics,
+    pub gains: Gains,
+    pub settings: DesignSettings,
+    /// Whether NEC2 is imposed (phase 2 of [`design`]); off, its row is a constant.
+    pub stability: bool,
+}
+
+impl GaitDesign {
+    pub fn new(model: BipedParams, gains: Gains, settings: DesignSettings) -> Self {
+        Self {
+            model,
+            dy: Dynamics::new(model),
+            gains,
+            settings,
+            stability: false,
+        }
+    }
+
+    fn opts(&self) -> RunOptions {
+        RunOptions {
+            tolerance: self.settings.tolerance,
+            contact_checks: false,
+            samples_per_phase: SAMPLES_PER_PHASE,
+            ..RunOptions::default()
+        }
+    }
+
+    /// Evaluate z: cost, equalities, inequalities (each scaled to order 1).
+    pub fn point(&self, z: &[f64]) -> Result<DesignPoint, NotEvaluable> {
+        let s = &self.settings;
+        let (c, x) = decode(z, self.gains);
+        let ctrl = Controller::Coordination(c.clone());
+        let r = cycle(&self.dy, &ctrl, self.opts(), &x);
+        if let Some(f) = r.failure {
+            return Err(NotEvaluable(f.to_string()));
+        }
+        if r.steps.len() < 2 || r.sections.is_empty() {
+            return Err(NotEvaluable("the cycle did not complete".into()));
+        }
+        let end = r.sections[r.sections.len() - 1];
+        let (a, u) = (r.steps[0], r.steps[1]);
+        let t = a.step_time_s + u.step_time_s;
+        let speed = (a.speed_m_s * a.step_time_s + u.speed_m_s * u.step_time_s) / t;
+        let mut eq = vec![
+            end[0] - x[0],
+            end[1] - x[1],
+            end[2] - x[2],
+            end[3] - x[3],
+            speed - s.speed_m_s,
+        ];
+        if let Some(l) = s.step_length_m {
+            eq.push(0.5 * (a.step_length_m + u.step_length_m) - l);
+        }
+        // NEC2 with the patterns frozen along this cycle (the controller a device runs).
+        let rho = match freeze_run(&c, &r) {
+            _ if !self.stability => 0.0,
+            Some(frozen) => {
+                let sim = Simulator::new(
+                    &self.dy,
+                    &frozen,
+                    RunOptions {
+                        steps: 2,
+                        ..self.opts()
+                    },
+                );
+                let mut map = |v: &[f64]| sim.return_map(v);
+                let nopt = NewtonOptions {
+                    fd_rel: 1e-5,
+                    ..NewtonOptions::default()
+                };
+                let jac = jacobian(&mut map, &x, &nopt)
+                    .map_err(|f| NotEvaluable(format!("spectral radius: {f}")))?;
+                spectral_bound(&jac)
+            }
+            None => return Err(NotEvaluable("no swing patterns recorded".into())),
+        };
+        let bw = self.model.body_weight();
+        let mu = self.model.friction_mu;
+        let cyc: Vec<_> = r.samples.iter().filter(|p| p.step < 2).collect();
+        // KS sharpness: 1/N m for torques (≤ ln(n) ≈ 7 N m conservative), 100/BW for forces,
+        // 2000/m for clearance (≤ 3.5 mm).
+        let peak_u = [
+            ks_max(cyc.iter().map(|p| p.u_hip_assisted_nm.abs()), 1.0),
+            ks_max(cyc.iter().map(|p| p.u_knee_assisted_nm.abs()), 1.0),
+            ks_max(cyc.iter().map(|p| p.u_hip_unassisted_nm.abs()), 1.0),
+        ];
+        // A leg's stance samples; `all = false` drops the first 15 % of the double stance
+        // after its touchdown and the last 15 % of the one before its liftoff, where its
+        // spring starts from / returns to zero force by construction (the landing itself is
+        // held by the landing-leg constraints).
+        let n_ds = SAMPLES_PER_PHASE;
+        let stance = |assisted: bool, all: bool| {
+            let (lands, lifts) = if assisted {
+                (PhaseName::DS1, PhaseName::DS2)
+            } else {
+                (PhaseName::DS2, PhaseName::DS1)
+            };
+            cyc.iter()
+                .enumerate()
+                .filter(move |(i, p)| {
+                    let swing = if assisted {
+                        PhaseName::AS
+                    } else {
+                        PhaseName::US
+                    };
+                    if p.phase == swing {
+                        return false;
+                    }
+                    // index within the phase (samples come in blocks of SAMPLES_PER_PHASE)
+                    let within = i % n_ds;
+                    all || !((p.phase == lifts && within >= n_ds * 85 / 100)
+                        || (p.phase == lands && within < n_ds * 15 / 100))
+                })
+                .map(move |(_, p)| {
+                    if assisted {
+                        (p.grf_assisted_x_n, p.grf_assisted_y_n)
+                    } else {
+                        (p.grf_unassisted_x_n, p.grf_unassisted_y_n)
+                    }
+                })
+        };
+        let mut min_grf = [0.0; 2];
+        let mut friction = [0.0; 2];
+        for (k, assisted) in [(0, true), (1, false)] {
+            // NIC1 over the stance but the last 15 % of the unloading double stance
+            min_grf[k] = ks_min(stance(assisted, false).map(|(_, fy)| fy / bw), 100.0);
+            // The cone on the same samples (an unloading leg's |F_x|/F_y is meaningless);
+            // |F_x| smoothed by 1 N so the constraint stays differentiable where F_x = 0.
+            friction[k] = ks_min(
+                stance(assisted, false).map(|(fx, fy)| (mu * fy - fx.hypot(1.0)) / bw),
+                100.0,
+            );
+        }
+        let (l1, l2) = (self.model.thigh_length_m, self.model.shank_length_m);
+        let as_samples: Vec<_> = cyc
+            .iter()
+            .filter(|p| p.step == 0 && p.phase == PhaseName::AS)
+            .collect();
+        let (t0, t1) = (
+            as_samples.first().map_or(0.0, |p| p.t_s),
+            as_samples.last().map_or(0.0, |p| p.t_s),
+        );
+        let clearance = ks_min(
+            as_samples
+                .iter()
+                .filter(|p| {
+                    let w = (p.t_s - t0) / (t1 - t0).max(1e-9);
+                    w >= s.clearance_window[0] && w <= s.clearance_window[1]
+                })
+                .map(|p| p.y_hip_m - l1 * p.phi_thigh_rad.cos() - l2 * p.phi_shank_rad.cos()),
+            2000.0,
+        );
+        let fin = |v: f64| if v.is_finite() { v } else { 0.0 };
+        let tda = a.touchdown();
+        let tdu = u.touchdown();
+        let imp_fric = |i: [f64; 2]| (mu * i[1] - i[0].abs()) / (bw * 0.01);
+        let ineq = vec![
+            (1.0 - s.stability_margin) - rho,
+            fin(min_grf[0]) - s.min_grf_bw,
+            fin(min_grf[1]) - s.min_grf_bw,
+            fin(friction[0]),
+            fin(friction[1]),
+            (fin(clearance) - s.min_clearance_m) * 10.0,
+            -tda.foot_vy_m_s - s.min_touchdown_speed_m_s,
+            -tdu.foot_vy_m_s - s.min_touchdown_speed_m_s,
+            imp_fric(tda.impulse_n_s),
+            imp_fric(tdu.impulse_n_s),
+            (-tda.leading_leg_rdd_m_s2 - s.min_landing_rdd_m_s2) / 10.0,
+            (-tdu.leading_leg_rdd_m_s2 - s.min_landing_rdd_m_s2) / 10.0,
+            tda.trailing_grf_y_n / bw - s.min_trailing_grf_bw,
+            tdu.trailing_grf_y_n / bw - s.min_trailing_grf_bw,
+            (s.max_torque_nm - peak_u[0]) / 100.0,
+            (s.max_torque_nm - peak_u[1]) / 100.0,
+            (s.max_torque_nm - peak_u[2]) / 100.0,
+        ];
+        let value = Evaluation {
+            f: COST_SCALE * cycle_cost(&r),
+            eq,
+            ineq,
+        };
+        Ok(DesignPoint {
+            value,
+            section: x,
+            run: r,
+            spectral_radius: rho,
+        })
+    }
+}
+
+impl Problem for GaitDesign {
+    fn dim(&self) -> usize {
+        Layout::N
+    }
+    fn eval(&self, z: &[f64]) -> Result<Evaluation, NotEvaluable> {
+        self.point(z).map(|p| p.value)
+    }
+
+    fn bounds(&self) -> (Vec<f64>, Vec<f64>) {
+        let mut lo = vec![f64::NEG_INFINITY; Layout::N];
+        let mut hi = vec![f64::INFINITY; Layout::N];
+        let l0 = self.model.rest_length_m;
+        // section: hip within the leg's reach and moving forward
+        lo[0] = -l0;
+        hi[0] = l0;
+        lo[1] = 0.5 * l0;
+        hi[1] = l0 - 1e-6;
+        lo[2] = 0.05;
+        hi[2] = 5.0;
+        lo[3] = -3.0;
+        hi[3] = 3.0;
+        for i in Layout::AS_KNEE {
+            lo[i] = 0.0; // convex hull ≥ 0: no hyperextension
+            hi[i] = 2.8;
+        }
+        for i in Layout::AS_HIP.chain(Layout::US_HIP) {
+            lo[i] = -2.0;
+            hi[i] = 2.0;
+        }
+        lo[Layout::AS_THETA_F] = 0.05;
+        hi[Layout::AS_THETA_F] = 1.2;
+        lo[Layout::US_THETA_F] = 0.02;
+        hi[Layout::US_THETA_F] = 1.2;
+        (lo, hi)
+    }
+}
+
+/// Result of a design run.
+#[derive(Debug, Clone)]
+pub struct DesignOutcome {
+    pub gait: Gait,
+    pub sqp: SqpResult,
+    /// Constraint names with their final values (scaled as in the problem) and multipliers.
+    pub constraints: Vec<(String, f64, f64)>,
+}
+
+/// Why a design failed.
+#[derive(Debug, thiserror::Error)]
+pub enum DesignError {
+    #[error("gait design: {0}")]
+    Sqp(#[from] crate::optim::sqp::SqpError),
+    #[error(
+        "gait design: the optimiser stopped ({status:?}) at an infeasible point (largest violation {violation:e}: {worst})"
+    )]
+    Infeasible {
+        status: SqpStatus,
+        violation: f64,
+        worst: String,
+        /// Constraint names, final values and multipliers.
+        constraints: Vec<(String, f64, f64)>,
+        /// The last design vector.
+        z: Vec<f64>,
+    },
+    #[error("gait design: the final gait could not be completed: {0}")]
+    Final(#[from] SolveError),
+}
+
+/// The documented default guess: the reference pattern G3 of research/biped-spike.md and its
+/// fixed point (docs/RESULTS.md).
+pub fn default_guess() -> Vec<f64> {
+    encode(&Coordination::reference(), &Coordination::REFERENCE_SECTION)
+}
+
+/// Run the design from z0.
+pub fn design(
+    problem: &GaitDesign,
+    start: &Start,
+    on_iteration: &(dyn Fn(&IterationRecord) + Sync),
+) -> Result<DesignOutcome, DesignError> {
+    let settings = SqpSettings {
+        max_iterations: problem.settings.max_iterations,
+        tol_kkt: 1e-6,
+        tol_feasibility: 1e-9,
+        fd_step: 1e-5,
+        max_step: 0.1,
+        // A feasibility step is the same for every ρ above the multipliers that reach the
+        // step bound; a larger ρ only inflates the BFGS update through λ.
+        rho_max: 1e3,
+        ..SqpSettings::default()
+    };
+    let res = solve(problem, start, &settings, on_iteration)?;
+    let (eq_names, ineq_names) = constraint_names(&problem.settings);
+    let mut constraints = Vec::new();
+    let mut worst = (0.0, String::new());
+    for (k, n) in eq_names.iter().enumerate() {
+        let v = res.value.eq[k];
+        constraints.push((n.to_string(), v, res.lambda_eq[k]));
+        if v.abs() > worst.0 {
+            worst = (v.abs(), n.to_string());
+        }
+    }
+    for (k, n) in ineq_names.iter().enumerate() {
+        let v = res.value.ineq[k];
+        constraints.push((n.to_string(), v, res.lambda_ineq[k]));
+        if -v > worst.0 {
+            worst = (-v, n.to_string());
+        }
+    }
+    if worst.0 > 1e-6 {
+        return Err(DesignError::Infeasible {
+            status: res.status,
+            violation: worst.0,
+            worst: worst.1,
+            constraints,
+            z: res.x,
+        });
+    }
+    // Polish the fixed point with Newton, freeze, and evaluate with the contact checks on.
+    let (c, x) = decode(&res.x, problem.gains);
+    let opts = RunOptions {
+        tolerance: 1e-12,
+        contact_checks: true,
+        ..RunOptions::default()
+    };
+    let newton = NewtonOptions {
+        tol: 1e-12,
+        ..NewtonOptions::default()
+    };
+    let gait = solve_gait(problem.model, &c, &x, opts, &newton)?;
+    Ok(DesignOutcome {
+        gait,
+        sqp: res,
+        constraints,
+    })
+}
