@@ -16,7 +16,7 @@ fn main() {
         Ok(f) => serde_json::from_str::<Vec<f64>>(&std::fs::read_to_string(f).unwrap()).unwrap(),
         Err(_) => default_guess(),
     };
-    let p = GaitDesign::new(BipedParams::default(), Gains::default(), settings);
+    let mut p = GaitDesign::new(BipedParams::default(), Gains::default(), settings);
     let t = std::time::Instant::now();
     let pt = p.point(&z0).unwrap();
     eprintln!("one eval {:?}", t.elapsed());
@@ -32,7 +32,7 @@ fn main() {
         return;
     }
     let out = design(
-        &p,
+        &mut p,
         &Start {
             x: z0,
             ..Default::default()

@@ -110,6 +110,9 @@ pub struct DesignSettings {
     pub min_landing_rdd_m_s2: f64,
     /// Largest |u| of any joint [N m].
     pub max_torque_nm: f64,
+    /// Largest difference between the assisted and the unassisted step [m] (Table 2 has
+    /// one step length; without this the optimiser trades one long step for one short).
+    pub max_step_asymmetry_m: f64,
     /// Integration tolerance during the design.
     pub tolerance: f64,
     /// SQP iteration limit.
@@ -129,6 +132,7 @@ impl Default for DesignSettings {
             min_touchdown_speed_m_s: 0.05,
             min_landing_rdd_m_s2: 1.0,
             max_torque_nm: 100.0,
+            max_step_asymmetry_m: 0.05,
             tolerance: 1e-11,
             max_iterations: 150,
         }
@@ -218,6 +222,7 @@ pub fn constraint_names(s: &DesignSettings) -> (Vec<&'static str>, Vec<&'static 
         "peak |u1|",
         "peak |u2|",
         "peak |u3|",
+        "step symmetry",
     ];
     (eq, ineq)
 }
@@ -257,6 +262,15 @@ impl GaitDesign {
             gains,
             settings,
             stability: false,
+        }
+    }
+
+    /// Run options of the final gait: tolerance 1e-12, physical contact checks on.
+    pub fn polish_options(&self) -> RunOptions {
+        RunOptions {
+            tolerance: 1e-12,
+            contact_checks: true,
+            ..RunOptions::default()
         }
     }
 
@@ -416,6 +430,7 @@ impl GaitDesign {
             (s.max_torque_nm - peak_u[0]) / 100.0,
             (s.max_torque_nm - peak_u[1]) / 100.0,
             (s.max_torque_nm - peak_u[2]) / 100.0,
+            (s.max_step_asymmetry_m - (a.step_length_m - u.step_length_m).abs()) * 10.0,
         ];
         let value = Evaluation {
             f: COST_SCALE * cycle_cost(&r),
@@ -504,14 +519,14 @@ pub fn default_guess() -> Vec<f64> {
     encode(&Coordination::reference(), &Coordination::REFERENCE_SECTION)
 }
 
-/// Run the design from z0.
-pub fn design(
-    problem: &GaitDesign,
-    start: &Start,
-    on_iteration: &(dyn Fn(&IterationRecord) + Sync),
-) -> Result<DesignOutcome, DesignError> {
-    let settings = SqpSettings {
-        max_iterations: problem.settings.max_iterations,
+/// Largest constraint violation the design accepts before Newton polishes the fixed point
+/// (periodicity is then re-solved to 1e-12 with the patterns held; the other constraints move
+/// by the same order).
+pub const ACCEPT_VIOLATION: f64 = 1e-6;
+
+fn sqp_settings(max_iterations: usize) -> SqpSettings {
+    SqpSettings {
+        max_iterations,
         tol_kkt: 1e-6,
         tol_feasibility: 1e-9,
         fd_step: 1e-5,
@@ -520,8 +535,10 @@ pub fn design(
         // step bound; a larger ρ only inflates the BFGS update through λ.
         rho_max: 1e3,
         ..SqpSettings::default()
-    };
-    let res = solve(problem, start, &settings, on_iteration)?;
+    }
+}
+
+fn table(problem: &GaitDesign, res: &SqpResult) -> (Vec<(String, f64, f64)>, (f64, String)) {
     let (eq_names, ineq_names) = constraint_names(&problem.settings);
     let mut constraints = Vec::new();
     let mut worst = (0.0, String::new());
@@ -539,7 +556,58 @@ pub fn design(
             worst = (-v, n.to_string());
         }
     }
-    if worst.0 > 1e-6 {
+    (constraints, worst)
+}
+
+/// Run the design from `start` in two phases: (1) everything but NEC2; (2) if the gait found
+/// has a spectral radius above 1 − margin, again from there with NEC2 (its Gelfand bound)
+/// imposed. Phase 1 exists because the stability bound is far more curved than the other
+/// functions away from feasibility (measured: it moved by 0.25 over a step of 1e-3 where the
+/// linearisation predicted 3e-6) and stalled the line search when imposed from the start.
+pub fn design(
+    problem: &mut GaitDesign,
+    start: &Start,
+    on_iteration: &(dyn Fn(&IterationRecord) + Sync),
+) -> Result<DesignOutcome, DesignError> {
+    problem.stability = false;
+    let mut res = solve(
+        &*problem,
+        start,
+        &sqp_settings(problem.settings.max_iterations),
+        on_iteration,
+    )?;
+    let (mut constraints, mut worst) = table(problem, &res);
+    let mut log = res.log.clone();
+    if worst.0 <= ACCEPT_VIOLATION {
+        let (c, x) = decode(&res.x, problem.gains);
+        let rho = solve_gait(
+            problem.model,
+            &c,
+            &x,
+            problem.polish_options(),
+            &NewtonOptions::default(),
+        )
+        .ok()
+        .map(|g| g.spectral_radius);
+        if rho.is_none_or(|r| r > 1.0 - problem.settings.stability_margin) {
+            problem.stability = true;
+            let warm = Start {
+                x: res.x.clone(),
+                hessian: Some(res.hessian.clone()),
+                rho: Some(res.rho),
+            };
+            res = solve(
+                &*problem,
+                &warm,
+                &sqp_settings(problem.settings.max_iterations),
+                on_iteration,
+            )?;
+            (constraints, worst) = table(problem, &res);
+            log.extend(res.log.iter().cloned());
+        }
+    }
+    res.log = log;
+    if worst.0 > ACCEPT_VIOLATION {
         return Err(DesignError::Infeasible {
             status: res.status,
             violation: worst.0,
@@ -550,16 +618,11 @@ pub fn design(
     }
     // Polish the fixed point with Newton, freeze, and evaluate with the contact checks on.
     let (c, x) = decode(&res.x, problem.gains);
-    let opts = RunOptions {
-        tolerance: 1e-12,
-        contact_checks: true,
-        ..RunOptions::default()
-    };
     let newton = NewtonOptions {
         tol: 1e-12,
         ..NewtonOptions::default()
     };
-    let gait = solve_gait(problem.model, &c, &x, opts, &newton)?;
+    let gait = solve_gait(problem.model, &c, &x, problem.polish_options(), &newton)?;
     Ok(DesignOutcome {
         gait,
         sqp: res,
