@@ -247,3 +247,53 @@ fn anc_with_cal_inspects_and_converts_like_its_c3d() {
     }
     assert!(loaded > 1000);
 }
+
+/// Every field `inspect --json` prints is documented in docs/outputs.md's inspect section
+/// (a C3D with markers, plates and events; a gaitlab MCAP; a foreign MCAP).
+#[test]
+fn inspect_json_fields_are_documented() {
+    let doc = std::fs::read_to_string(repo_root().join("docs/outputs.md")).unwrap();
+    let start = doc.find("## `gaitlab inspect").expect("an inspect section");
+    let end = doc[start + 3..]
+        .find("\n## ")
+        .map_or(doc.len(), |e| start + 3 + e);
+    let section = &doc[start..end];
+    fn keys(v: &serde_json::Value, out: &mut Vec<String>) {
+        match v {
+            serde_json::Value::Object(m) => {
+                for (k, x) in m {
+                    out.push(k.clone());
+                    keys(x, out);
+                }
+            }
+            serde_json::Value::Array(a) => a.iter().for_each(|x| keys(x, out)),
+            _ => {}
+        }
+    }
+    let files = [
+        data("walking2.c3d"),
+        repo_root().join("sample_data/sessions/S03").join(
+            std::fs::read_dir(repo_root().join("sample_data/sessions/S03"))
+                .unwrap()
+                .filter_map(|e| e.ok())
+                .map(|e| e.file_name().to_string_lossy().to_string())
+                .find(|n| n.ends_with(".mcap"))
+                .expect("S03 has MCAP trials"),
+        ),
+        repo_root().join("ingest/tests/data/mcap/compressed.mcap"),
+    ];
+    for f in files.iter().filter(|f| f.exists()) {
+        let o = gaitlab(&["inspect", f.to_str().unwrap(), "--json"]);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let j: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+        let mut ks = Vec::new();
+        keys(&j, &mut ks);
+        for k in ks {
+            assert!(
+                section.contains(&format!("`{k}`")),
+                "{}: field `{k}` is not documented in docs/outputs.md",
+                f.display()
+            );
+        }
+    }
+}
