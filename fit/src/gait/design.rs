@@ -483,13 +483,17 @@ impl Problem for GaitDesign {
     }
 }
 
+/// A constraint's name, final value (scaled as in the problem; ≥ 0 feasible for
+/// inequalities, 0 for equalities) and multiplier.
+pub type ConstraintRow = (String, f64, f64);
+
 /// Result of a design run.
 #[derive(Debug, Clone)]
 pub struct DesignOutcome {
     pub gait: Gait,
     pub sqp: SqpResult,
     /// Constraint names with their final values (scaled as in the problem) and multipliers.
-    pub constraints: Vec<(String, f64, f64)>,
+    pub constraints: Vec<ConstraintRow>,
 }
 
 /// Why a design failed.
@@ -505,7 +509,7 @@ pub enum DesignError {
         violation: f64,
         worst: String,
         /// Constraint names, final values and multipliers.
-        constraints: Vec<(String, f64, f64)>,
+        constraints: Vec<ConstraintRow>,
         /// The last design vector.
         z: Vec<f64>,
     },
@@ -538,7 +542,7 @@ fn sqp_settings(max_iterations: usize) -> SqpSettings {
     }
 }
 
-fn table(problem: &GaitDesign, res: &SqpResult) -> (Vec<(String, f64, f64)>, (f64, String)) {
+fn table(problem: &GaitDesign, res: &SqpResult) -> (Vec<ConstraintRow>, (f64, String)) {
     let (eq_names, ineq_names) = constraint_names(&problem.settings);
     let mut constraints = Vec::new();
     let mut worst = (0.0, String::new());
