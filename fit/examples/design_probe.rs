@@ -9,6 +9,12 @@ fn main() {
     if let Ok(v) = std::env::var("STEP") {
         settings.step_length_m = v.parse().ok();
     }
+    if std::env::var_os("PHASE1").is_some() {
+        settings.impose_stability = false;
+    }
+    if let Ok(v) = std::env::var("ASYM") {
+        settings.max_step_asymmetry_m = v.parse().unwrap();
+    }
     if let Ok(v) = std::env::var("SPEED") {
         settings.speed_m_s = v.parse().unwrap();
     }
@@ -16,7 +22,15 @@ fn main() {
         Ok(f) => serde_json::from_str::<Vec<f64>>(&std::fs::read_to_string(f).unwrap()).unwrap(),
         Err(_) => default_guess(),
     };
-    let mut p = GaitDesign::new(BipedParams::default(), Gains::default(), settings);
+    let model = BipedParams {
+        touchdown: if std::env::var_os("COMPLIANT").is_some() {
+            gaitlab_fit::biped::TouchdownModel::Compliant
+        } else {
+            gaitlab_fit::biped::TouchdownModel::Rigid
+        },
+        ..BipedParams::default()
+    };
+    let mut p = GaitDesign::new(model, Gains::default(), settings);
     let t = std::time::Instant::now();
     let pt = p.point(&z0).unwrap();
     eprintln!("one eval {:?}", t.elapsed());

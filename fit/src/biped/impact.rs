@@ -5,6 +5,7 @@
 //! and AL, and the push-off impulse at UL along the unassisted leg.
 
 use super::dynamics::{Dynamics, Mode, NQ, Terms, Toes};
+use super::params::TouchdownModel;
 use nalgebra::{SMatrix, SVector};
 
 /// Largest KKT size: 4 coordinates + 3 constraint rows.
@@ -25,6 +26,8 @@ pub struct Impact {
     pub kinetic_after: f64,
     /// Carnot's ½(q̇⁻ − q̇⁺)ᵀ D (q̇⁻ − q̇⁺) [J].
     pub carnot_loss: f64,
+    /// Multiplier of the first constraint row [N s].
+    pub lambda_first: f64,
 }
 
 /// Solve the augmented impact system for constraint rows `rows` (m ≤ 3).
@@ -76,7 +79,24 @@ pub fn solve_impact(t: &Terms, rows: &[[f64; NQ]], qd: &[f64; NQ]) -> Option<Imp
         kinetic_before: ke(qd),
         kinetic_after: ke(&qd_plus),
         carnot_loss: ke(&diff),
+        lambda_first: if m >= 1 { x[n] } else { 0.0 },
     })
+}
+
+/// Unit vector across the hip–foot line (the leg's normal; its sign does not matter).
+fn across_leg(q: &[f64; NQ], foot: [f64; 2]) -> [f64; 2] {
+    let (dx, dy) = (q[0] - foot[0], q[1] - foot[1]);
+    let r = dx.hypot(dy);
+    [dy / r, -dx / r]
+}
+
+/// n · J: the Jacobian row of the foot's velocity along n.
+fn combine(n: [f64; 2], jf: &[[f64; NQ]; 2]) -> [f64; NQ] {
+    let mut row = [0.0; NQ];
+    for k in 0..NQ {
+        row[k] = n[0] * jf[0][k] + n[1] * jf[1][k];
+    }
+    row
 }
 
 fn momentum(t: &Terms) -> [f64; 2] {
@@ -86,11 +106,23 @@ fn momentum(t: &Terms) -> [f64; 2] {
 impl Dynamics {
     /// Assisted-leg impact (AI) in AS coordinates: the assisted foot is pinned (2 rows) and the
     /// knee locks (1 row), because the leg continues as a rigid SLIP leg in double stance.
+    /// With [`TouchdownModel::Compliant`] only the foot's velocity across the hip–foot line is
+    /// stopped (1 row) with the knee lock.
     pub fn assisted_impact(&self, toes: &Toes, q: &[f64; NQ], qd: &[f64; NQ]) -> Option<Impact> {
         let t = self.terms(Mode::AssistedSwing, toes, q, qd);
-        let (_, jf) = self.assisted_foot(q);
-        let rows = [jf[0], jf[1], [0.0, 0.0, -1.0, 1.0]];
-        let mut imp = solve_impact(&t, &rows, qd)?;
+        let (foot, jf) = self.assisted_foot(q);
+        let knee_lock = [0.0, 0.0, -1.0, 1.0];
+        let mut imp = match self.params.touchdown {
+            TouchdownModel::Rigid => solve_impact(&t, &[jf[0], jf[1], knee_lock], qd)?,
+            TouchdownModel::Compliant => {
+                let n = across_leg(q, foot);
+                let row = combine(n, &jf);
+                let mut imp = solve_impact(&t, &[row, knee_lock], qd)?;
+                let f = imp.lambda_first;
+                imp.foot_impulse = [f * n[0], f * n[1]];
+                imp
+            }
+        };
         let after = self.terms(Mode::AssistedSwing, toes, q, &imp.qd_plus);
         let (p0, p1) = (momentum(&t), momentum(&after));
         imp.stance_impulse = [
@@ -103,8 +135,17 @@ impl Dynamics {
     /// Unassisted-leg impact (UI) in US coordinates: the unassisted foot is pinned (2 rows).
     pub fn unassisted_impact(&self, toes: &Toes, q: &[f64; NQ], qd: &[f64; NQ]) -> Option<Impact> {
         let t = self.terms(Mode::UnassistedSwing, toes, q, qd);
-        let (_, jf) = self.unassisted_foot(q);
-        let mut imp = solve_impact(&t, &jf, qd)?;
+        let (foot, jf) = self.unassisted_foot(q);
+        let mut imp = match self.params.touchdown {
+            TouchdownModel::Rigid => solve_impact(&t, &jf, qd)?,
+            TouchdownModel::Compliant => {
+                let n = across_leg(q, foot);
+                let mut imp = solve_impact(&t, &[combine(n, &jf)], qd)?;
+                let f = imp.lambda_first;
+                imp.foot_impulse = [f * n[0], f * n[1]];
+                imp
+            }
+        };
         let after = self.terms(Mode::UnassistedSwing, toes, q, &imp.qd_plus);
         let (p0, p1) = (momentum(&t), momentum(&after));
         imp.stance_impulse = [
@@ -282,6 +323,63 @@ mod tests {
             // a foot landing downwards is pushed up: normal impulse ≥ 0
             assert!(imp.foot_impulse[1] >= 0.0, "{:?}", imp.foot_impulse);
         }
+    }
+
+    #[test]
+    fn compliant_touchdown_stops_only_the_motion_across_the_leg() {
+        // Compliant touchdown: the foot's velocity across the hip–foot line is stopped, along
+        // it the motion goes on (the spring takes it up). Identities: across-leg velocity 0
+        // after; impulse across the leg only; loss = Carnot ≥ 0 and never more than the rigid
+        // impact's (fewer constraints, Bertrand/Kelvin); a foot already moving along the leg
+        // lands with no impulse and no loss.
+        let rigid = Dynamics::new(BipedParams::default());
+        let dy = Dynamics::new(BipedParams {
+            touchdown: TouchdownModel::Compliant,
+            ..BipedParams::default()
+        });
+        let mut rng = ChaCha8Rng::seed_from_u64(3);
+        for k in 0..100 {
+            let (toes, q, qd) = pre_ai(&mut rng, &dy, k % 2 == 0);
+            let imp = dy.assisted_impact(&toes, &q, &qd).unwrap();
+            let (foot, j) = dy.assisted_foot(&q);
+            let n = across_leg(&q, foot);
+            let v = |qd: &[f64; NQ], r: usize| -> f64 { (0..4).map(|c| j[r][c] * qd[c]).sum() };
+            let across = n[0] * v(&imp.qd_plus, 0) + n[1] * v(&imp.qd_plus, 1);
+            assert!(across.abs() <= 1e-12, "across-leg foot velocity {across}");
+            let i = imp.foot_impulse;
+            let e = [-n[1], n[0]]; // along the leg
+            assert!((i[0] * e[0] + i[1] * e[1]).abs() <= 1e-9 * (1.0 + i[0].hypot(i[1])));
+            assert!((imp.qd_plus[2] - imp.qd_plus[3]).abs() <= 1e-12);
+            let loss = imp.kinetic_before - imp.kinetic_after;
+            assert!(loss >= -1e-12 && (loss - imp.carnot_loss).abs() <= 1e-10 * imp.kinetic_before);
+            let r = rigid.assisted_impact(&toes, &q, &qd).unwrap();
+            assert!(loss <= r.kinetic_before - r.kinetic_after + 1e-9);
+            // the post-impact state lands again without impulse or loss
+            let again = dy.assisted_impact(&toes, &q, &imp.qd_plus).unwrap();
+            assert!(again.foot_impulse[0].hypot(again.foot_impulse[1]) <= 1e-9);
+            assert!((again.kinetic_before - again.kinetic_after).abs() <= 1e-9);
+        }
+        // the unassisted leg likewise
+        let y: f64 = 0.95;
+        let phi = -(1.0 - y * y).sqrt().atan2(y);
+        let q = [0.0, y, phi, 0.0];
+        let toes = Toes {
+            unassisted: 0.0,
+            assisted: -0.3,
+        };
+        let qd = [1.0, -0.2, -1.5, 0.0];
+        let imp = dy.unassisted_impact(&toes, &q, &qd).unwrap();
+        let (foot, j) = dy.unassisted_foot(&q);
+        let n = across_leg(&q, foot);
+        let across: f64 = (0..3)
+            .map(|c| (n[0] * j[0][c] + n[1] * j[1][c]) * imp.qd_plus[c])
+            .sum();
+        assert!(across.abs() <= 1e-12);
+        let r = rigid.unassisted_impact(&toes, &q, &qd).unwrap();
+        assert!(
+            imp.kinetic_before - imp.kinetic_after < r.kinetic_before - r.kinetic_after,
+            "compliant loss must be below the rigid one"
+        );
     }
 
     #[test]

@@ -9,7 +9,7 @@ pub mod phases;
 pub mod sim;
 
 pub use dynamics::{Dynamics, Factor, Mode, NQ, Terms, Toes};
-pub use params::{BipedParams, ParamsError};
+pub use params::{BipedParams, ParamsError, TouchdownModel};
 pub use sim::{
     Failure, FailureKind, PhaseName, RunOptions, RunResult, Sample, Simulator, StepRecord,
     Touchdown,

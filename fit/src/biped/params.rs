@@ -5,6 +5,21 @@
 
 use serde::{Deserialize, Serialize};
 
+/// How a swing foot lands (docs/MODEL.md, "Touchdown").
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum TouchdownModel {
+    /// The thesis's inelastic impact (§2.1.1, eqs. 9–13): the foot is pinned in both
+    /// directions, so a straight leg loses the whole hip velocity along it.
+    #[default]
+    Rigid,
+    /// A massless, compliant toe (the classic SLIP): only the foot's velocity across the leg
+    /// is stopped (the leg's rotation jumps); along the leg the spring takes the motion up, so
+    /// the new spring starts compressing at the hip's speed along it. The modelling
+    /// alternative docs/RESULTS.md measures.
+    Compliant,
+}
+
 /// Model parameters. Read once, shared by every run (`&BipedParams`); never mutated.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -46,6 +61,8 @@ pub struct BipedParams {
     /// Normal force below which a toe counts as unloaded for the friction check [N] (the
     /// lab's contact threshold).
     pub contact_threshold_n: f64,
+    /// How a swing foot lands (default: the thesis's rigid impact).
+    pub touchdown: TouchdownModel,
 }
 
 impl Default for BipedParams {
@@ -69,6 +86,7 @@ impl Default for BipedParams {
             friction_mu: 0.8,
             fall_height_m: 0.6,
             contact_threshold_n: 20.0,
+            touchdown: TouchdownModel::Rigid,
         }
     }
 }

@@ -6,6 +6,7 @@
 
 use super::dynamics::{Dynamics, Mode, NQ, Toes};
 use super::impact::{as_to_ds, ds_to_as, ds_to_us, us_to_ds};
+use super::params::TouchdownModel;
 use super::phases::{BipedDomain, GuardKind, NX, split};
 use crate::control::{ActiveSwing, ControlError, Controller, Coordination, SwingPattern};
 use crate::hybrid::{
@@ -28,6 +29,10 @@ pub enum PhaseName {
     /// Second double stance (after UI).
     DS2,
 }
+
+/// Largest impulse a compliant touchdown may apply across the leg without the foot slipping
+/// [body-weight seconds] (docs/MODEL.md, "Touchdown").
+pub const COMPLIANT_SLIP_BW_S: f64 = 0.002;
 
 /// Options of one run.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -195,6 +200,8 @@ pub struct StepRecord {
     pub touchdown_impulse_x_n_s: f64,
     /// Ground impulse on the landing foot, up [N s].
     pub touchdown_impulse_y_n_s: f64,
+    /// ṙ of the landing leg right after the impact [m/s].
+    pub touchdown_leading_leg_rd_m_s: f64,
     /// r̈ of the landing leg right after the impact [m/s²].
     pub touchdown_leading_leg_rdd_m_s2: f64,
     /// Vertical GRF of the trailing leg right after the impact [N].
@@ -208,6 +215,7 @@ impl StepRecord {
             foot_vy_m_s: self.touchdown_foot_vy_m_s,
             knee_deg: self.touchdown_knee_deg,
             impulse_n_s: [self.touchdown_impulse_x_n_s, self.touchdown_impulse_y_n_s],
+            leading_leg_rd_m_s: self.touchdown_leading_leg_rd_m_s,
             leading_leg_rdd_m_s2: self.touchdown_leading_leg_rdd_m_s2,
             trailing_grf_y_n: self.touchdown_trailing_grf_y_n,
         }
@@ -223,10 +231,23 @@ pub struct Touchdown {
     pub knee_deg: f64,
     /// Impulse of the ground on the landing foot (x, y) [N s].
     pub impulse_n_s: [f64; 2],
+    /// ṙ of the landing leg right after the impact [m/s] (0 after a rigid touchdown of a
+    /// straight leg; < 0, compressing, after a compliant one).
+    pub leading_leg_rd_m_s: f64,
     /// r̈ of the landing leg right after the impact [m/s²]; < 0 means it starts to load.
     pub leading_leg_rdd_m_s2: f64,
     /// Vertical GRF of the trailing leg right after the impact [N].
     pub trailing_grf_y_n: f64,
+}
+
+impl Touchdown {
+    /// Whether the landing leg starts to carry load: it compresses (ṙ < 0), or it is at rest
+    /// along its axis and accelerates into compression (r̈ ≤ 0).
+    pub fn leg_loads(&self) -> bool {
+        const RD_EPS: f64 = 1e-9;
+        self.leading_leg_rd_m_s < -RD_EPS
+            || (self.leading_leg_rd_m_s <= RD_EPS && self.leading_leg_rdd_m_s2 <= 0.0)
+    }
 }
 
 fn touchdown_record(
@@ -240,10 +261,16 @@ fn touchdown_record(
     let vy: f64 = (0..NQ).map(|i| foot_jac[1][i] * qd_minus[i]).sum();
     let ev = dom.eval(y);
     let trailing = dom.grf(&ev, y, dom.trailing_unassisted).unwrap_or([0.0; 2]);
+    let leading = if dom.trailing_unassisted {
+        ev.terms.stance_a
+    } else {
+        ev.terms.stance_u
+    };
     Touchdown {
         foot_vy_m_s: vy,
         knee_deg,
         impulse_n_s: impulse,
+        leading_leg_rd_m_s: leading.map_or(0.0, |l| l.rd),
         leading_leg_rdd_m_s2: dom.leading_leg_acceleration(y),
         trailing_grf_y_n: trailing[1],
     }
@@ -510,6 +537,14 @@ impl<'a> Simulator<'a> {
         if !self.opts.contact_checks {
             return None;
         }
+        if self.dy.params.touchdown == TouchdownModel::Compliant {
+            // Only the across-leg part is impulsive, and a cone cannot hold a nearly
+            // horizontal impulse: a compliant landing must arrive with (almost) no foot
+            // velocity across the leg; up to COMPLIANT_SLIP_BW_S is taken up by the sole.
+            let bw = self.dy.params.body_weight();
+            return (impulse[0].hypot(impulse[1]) > COMPLIANT_SLIP_BW_S * bw)
+                .then_some(FailureKind::FrictionViolated { unassisted });
+        }
         if impulse[1] < 0.0 {
             Some(FailureKind::NegativeNormalGrf { unassisted })
         } else if impulse[0].abs() > self.dy.params.friction_mu * impulse[1] {
@@ -749,7 +784,7 @@ impl<'a> Simulator<'a> {
                 (q1[3] - q1[2]).to_degrees(),
                 imp.foot_impulse,
             );
-            if self.opts.contact_checks && td_a.leading_leg_rdd_m_s2 > 0.0 {
+            if self.opts.contact_checks && !td_a.leg_loads() {
                 return Err(fail_at(
                     FailureKind::Flight { unassisted: false },
                     ai.t,
@@ -797,6 +832,7 @@ impl<'a> Simulator<'a> {
                 touchdown_knee_deg: td_a.knee_deg,
                 touchdown_impulse_x_n_s: td_a.impulse_n_s[0],
                 touchdown_impulse_y_n_s: td_a.impulse_n_s[1],
+                touchdown_leading_leg_rd_m_s: td_a.leading_leg_rd_m_s,
                 touchdown_leading_leg_rdd_m_s2: td_a.leading_leg_rdd_m_s2,
                 touchdown_trailing_grf_y_n: td_a.trailing_grf_y_n,
             });
@@ -869,7 +905,7 @@ impl<'a> Simulator<'a> {
                 0.0,
                 imp.foot_impulse,
             );
-            if self.opts.contact_checks && td_u.leading_leg_rdd_m_s2 > 0.0 {
+            if self.opts.contact_checks && !td_u.leg_loads() {
                 return Err(fail_at(
                     FailureKind::Flight { unassisted: true },
                     ui.t,
@@ -907,6 +943,7 @@ impl<'a> Simulator<'a> {
                 touchdown_knee_deg: td_u.knee_deg,
                 touchdown_impulse_x_n_s: td_u.impulse_n_s[0],
                 touchdown_impulse_y_n_s: td_u.impulse_n_s[1],
+                touchdown_leading_leg_rd_m_s: td_u.leading_leg_rd_m_s,
                 touchdown_leading_leg_rdd_m_s2: td_u.leading_leg_rdd_m_s2,
                 touchdown_trailing_grf_y_n: td_u.trailing_grf_y_n,
             });

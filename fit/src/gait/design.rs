@@ -22,7 +22,10 @@
 
 use super::file::Gait;
 use super::solve::{SolveError, cycle, cycle_cost, solve_gait};
-use crate::biped::{BipedParams, Dynamics, PhaseName, RunOptions, RunResult, Simulator};
+use crate::biped::sim::COMPLIANT_SLIP_BW_S;
+use crate::biped::{
+    BipedParams, Dynamics, PhaseName, RunOptions, RunResult, Simulator, TouchdownModel,
+};
 use crate::control::{Controller, Coordination, Gains, SwingPattern};
 use crate::gait::freeze_run;
 use crate::optim::sqp::{
@@ -108,6 +111,8 @@ pub struct DesignSettings {
     /// How fast a landing leg must start to compress, −r̈ right after the impact [m/s²]
     /// (a margin from r̈ = 0, where the leg would not load and the model changes behaviour).
     pub min_landing_rdd_m_s2: f64,
+    /// After a compliant touchdown: how fast the landing leg must be compressing, −ṙ [m/s].
+    pub min_landing_rd_m_s: f64,
     /// Largest |u| of any joint [N m].
     pub max_torque_nm: f64,
     /// Largest difference between the assisted and the unassisted step [m] (Table 2 has
@@ -115,8 +120,11 @@ pub struct DesignSettings {
     pub max_step_asymmetry_m: f64,
     /// Integration tolerance during the design.
     pub tolerance: f64,
-    /// SQP iteration limit.
+    /// SQP iteration limit (per phase).
     pub max_iterations: usize,
+    /// Run phase 2 (NEC2) when phase 1's gait is not stable enough; off, the design stops at
+    /// the first feasible gait (continuation runs use this).
+    pub impose_stability: bool,
 }
 
 impl Default for DesignSettings {
@@ -131,10 +139,12 @@ impl Default for DesignSettings {
             clearance_window: [0.25, 0.75],
             min_touchdown_speed_m_s: 0.05,
             min_landing_rdd_m_s2: 1.0,
+            min_landing_rd_m_s: 0.02,
             max_torque_nm: 100.0,
             max_step_asymmetry_m: 0.05,
             tolerance: 1e-11,
             max_iterations: 150,
+            impose_stability: true,
         }
     }
 }
@@ -411,7 +421,26 @@ impl GaitDesign {
         let fin = |v: f64| if v.is_finite() { v } else { 0.0 };
         let tda = a.touchdown();
         let tdu = u.touchdown();
-        let imp_fric = |i: [f64; 2]| (mu * i[1] - i[0].abs()) / (bw * 0.01);
+        let compliant = self.model.touchdown == TouchdownModel::Compliant;
+        // Touchdown impulse: inside the friction cone after a rigid impact; after a compliant
+        // one (impulse across the leg only, which no cone holds) below the sole's allowance.
+        let imp_fric = |i: [f64; 2]| {
+            if compliant {
+                let lim = COMPLIANT_SLIP_BW_S * bw;
+                (lim * lim - (i[0] * i[0] + i[1] * i[1])) / (lim * lim)
+            } else {
+                (mu * i[1] - i[0].abs()) / (bw * 0.01)
+            }
+        };
+        // The landing leg must load: after a rigid impact it starts at rest along its axis
+        // (r̈ is the measure), after a compliant one it must be compressing (ṙ).
+        let loads = |t: &crate::biped::Touchdown| {
+            if compliant {
+                (-t.leading_leg_rd_m_s - s.min_landing_rd_m_s) / 0.1
+            } else {
+                (-t.leading_leg_rdd_m_s2 - s.min_landing_rdd_m_s2) / 10.0
+            }
+        };
         let ineq = vec![
             (1.0 - s.stability_margin) - rho,
             fin(min_grf[0]) - s.min_grf_bw,
@@ -423,8 +452,8 @@ impl GaitDesign {
             -tdu.foot_vy_m_s - s.min_touchdown_speed_m_s,
             imp_fric(tda.impulse_n_s),
             imp_fric(tdu.impulse_n_s),
-            (-tda.leading_leg_rdd_m_s2 - s.min_landing_rdd_m_s2) / 10.0,
-            (-tdu.leading_leg_rdd_m_s2 - s.min_landing_rdd_m_s2) / 10.0,
+            loads(&tda),
+            loads(&tdu),
             tda.trailing_grf_y_n / bw - s.min_trailing_grf_bw,
             tdu.trailing_grf_y_n / bw - s.min_trailing_grf_bw,
             (s.max_torque_nm - peak_u[0]) / 100.0,
@@ -593,7 +622,9 @@ pub fn design(
         )
         .ok()
         .map(|g| g.spectral_radius);
-        if rho.is_none_or(|r| r > 1.0 - problem.settings.stability_margin) {
+        if problem.settings.impose_stability
+            && rho.is_none_or(|r| r > 1.0 - problem.settings.stability_margin)
+        {
             problem.stability = true;
             let warm = Start {
                 x: res.x.clone(),

@@ -1,0 +1,145 @@
+//! Gait design (fit/src/gait/design.rs) on the Table 1 model: the smooth aggregates bound
+//! what they replace, the design reports an infeasible stop by constraint, and from a feasible
+//! start it returns a physical periodic gait (re-solved with the contact checks on).
+
+use gaitlab_fit::biped::{BipedParams, PhaseName};
+use gaitlab_fit::control::{Coordination, Gains};
+use gaitlab_fit::gait::design::{
+    DesignError, DesignSettings, GaitDesign, decode, default_guess, design, encode, ks_max, ks_min,
+    spectral_bound,
+};
+use gaitlab_fit::gait::solve::cycle;
+use gaitlab_fit::optim::sqp::Start;
+use gaitlab_fit::poincare::spectrum;
+use nalgebra::DMatrix;
+
+#[test]
+fn ks_aggregates_bound_the_extremes_within_ln_n_over_k() {
+    let v = [0.3, -1.2, 2.5, 2.49, 0.0];
+    let k = 50.0;
+    let hi = ks_max(v.iter().copied(), k);
+    assert!(hi >= 2.5 && hi <= 2.5 + (v.len() as f64).ln() / k, "{hi}");
+    let lo = ks_min(v.iter().copied(), k);
+    assert!(lo <= -1.2 && lo >= -1.2 - (v.len() as f64).ln() / k, "{lo}");
+}
+
+#[test]
+fn gelfand_bound_is_above_the_spectral_radius_and_exact_for_a_normal_matrix() {
+    // diag(0.5, −0.9): ‖J⁶⁴‖_F^{1/64} = (0.5¹²⁸ + 0.9¹²⁸)^{1/128} = 0.9 (1 + (5/9)¹²⁸)^{1/128}
+    let d = DMatrix::from_diagonal(&nalgebra::DVector::from_vec(vec![0.5, -0.9]));
+    let want = 0.9 * (1.0 + (0.5f64 / 0.9).powi(128)).powf(1.0 / 128.0);
+    assert!((spectral_bound(&d) - want).abs() < 1e-14);
+    // a non-normal matrix: the bound is above ρ (Gelfand), and the transient shows
+    let j = DMatrix::from_row_slice(2, 2, &[0.8, 50.0, 0.0, 0.7]);
+    let (_, rho) = spectrum(&j);
+    let b = spectral_bound(&j);
+    assert!((rho - 0.8).abs() < 1e-12 && b > rho && b < 1.0, "{rho} {b}");
+}
+
+#[test]
+fn encode_and_decode_are_inverse_on_the_free_coefficients() {
+    let z = default_guess();
+    let (c, x) = decode(&z, Gains::default());
+    assert_eq!(encode(&c, &x), z);
+    assert_eq!(x, Coordination::REFERENCE_SECTION);
+}
+
+#[test]
+fn an_infeasible_stop_names_the_violated_constraints() {
+    let mut p = GaitDesign::new(
+        BipedParams::default(),
+        Gains::default(),
+        DesignSettings {
+            max_iterations: 1,
+            ..DesignSettings::default()
+        },
+    );
+    let e = design(
+        &mut p,
+        &Start {
+            x: default_guess(),
+            ..Start::default()
+        },
+        &|_| {},
+    )
+    .unwrap_err();
+    match e {
+        DesignError::Infeasible {
+            violation,
+            constraints,
+            ..
+        } => {
+            assert!(violation > 1e-6);
+            // G3 scuffs and its unassisted hip torque is 6× the limit (research/biped-spike.md)
+            let v = |n: &str| constraints.iter().find(|c| c.0 == n).unwrap().1;
+            assert!(v("peak |u3|") < 0.0);
+            assert_eq!(constraints.len(), 6 + 18);
+        }
+        other => panic!("{other}"),
+    }
+}
+
+#[test]
+fn from_a_feasible_start_the_design_returns_a_physical_periodic_gait() {
+    let doc: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(
+            std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+                .join("tests/data/gait_design_075.json"),
+        )
+        .unwrap(),
+    )
+    .unwrap();
+    let z: Vec<f64> = serde_json::from_value(doc["z"].clone()).unwrap();
+    let settings = DesignSettings {
+        speed_m_s: 0.75,
+        step_length_m: None,
+        max_step_asymmetry_m: 1.0,
+        impose_stability: false,
+        max_iterations: 3,
+        ..DesignSettings::default()
+    };
+    let mut p = GaitDesign::new(BipedParams::default(), Gains::default(), settings);
+    let out = design(
+        &mut p,
+        &Start {
+            x: z,
+            ..Start::default()
+        },
+        &|_| {},
+    )
+    .unwrap();
+    let g = &out.gait;
+    // periodic to the 1e-9, evaluated with the physical contact checks on
+    assert!(g.contact_checks);
+    assert!(g.fixed_point_residual <= 1e-9, "{}", g.fixed_point_residual);
+    assert!(
+        (g.metrics.speed_m_s - 0.75).abs() < 1e-5,
+        "{}",
+        g.metrics.speed_m_s
+    );
+    // the KS torque bound is conservative: every true peak is below the limit
+    assert!(
+        g.metrics.peak_torque.max() <= 100.0,
+        "{:?}",
+        g.metrics.peak_torque
+    );
+    // the swing foot clears the ground by ≥ 1 cm in mid-swing (KS bound, 1 ms samples here)
+    let r = cycle(
+        &gaitlab_fit::biped::Dynamics::new(g.model),
+        &g.coordination_controller(),
+        g.run_options(),
+        &g.fixed_point,
+    );
+    assert!(r.failure.is_none());
+    let swing: Vec<_> = r
+        .samples
+        .iter()
+        .filter(|s| s.step == 0 && s.phase == PhaseName::AS)
+        .collect();
+    let n = swing.len();
+    let lowest = swing[n / 4..3 * n / 4]
+        .iter()
+        .map(|s| s.y_hip_m - 0.5 * s.phi_thigh_rad.cos() - 0.5 * s.phi_shank_rad.cos())
+        .fold(f64::INFINITY, f64::min);
+    assert!(lowest >= 0.0099, "{lowest}");
+}
