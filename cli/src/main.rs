@@ -47,7 +47,7 @@ enum Command {
     /// Simulate the asymmetric biped walking model.
     Simulate(commands::simulate::SimulateArgs),
     /// Design a stable periodic gait of the model (`gait design`) or draw one (`gait show`).
-    Gait(commands::NotBuiltArgs),
+    Gait(commands::gait::GaitArgs),
     /// Run the thesis's gait-stabilisation and speed-modulation scenarios.
     Scenario(commands::scenario::ScenarioArgs),
     /// Fit the walking model to a subject's session.
@@ -85,6 +85,7 @@ fn main() -> ExitCode {
         Command::Inspect(args) => commands::inspect::run(&args),
         Command::Convert(args) => commands::convert::run(&args),
         Command::Simulate(args) => commands::simulate::run(&args),
+        Command::Gait(args) => commands::gait::run(&args),
         Command::Scenario(args) => commands::scenario::run(&args),
         Command::Export(args) => commands::export::run(&args),
         Command::SampleData { out } => commands::sample_data::run(&out),

@@ -3,6 +3,7 @@
 pub mod convert;
 pub mod export;
 pub mod filter;
+pub mod gait;
 pub mod inspect;
 pub mod process;
 pub mod run;

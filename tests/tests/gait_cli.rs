@@ -1,0 +1,279 @@
+//! `gaitlab gait design|show` through the binary. `show` runs on the reference gait G3 solved
+//! in-test (`solve_gait` at the prototype's rules), so the figures and the summary are checked
+//! against a gait computed independently of the command; `design` is run for one SQP
+//! iteration from the default guess, which cannot reach feasibility (violations of order 1),
+//! to check the infeasible path: exit code 2, the violated constraints on stderr, no gait.json.
+
+use gaitlab_e2e::gaitlab;
+use gaitlab_fit::biped::{BipedParams, RunOptions};
+use gaitlab_fit::control::Coordination;
+use gaitlab_fit::gait::{Gait, solve_gait};
+use gaitlab_fit::poincare::NewtonOptions;
+use serde_json::Value;
+use std::path::Path;
+
+fn g3() -> Gait {
+    solve_gait(
+        BipedParams::default(),
+        &Coordination::reference(),
+        &Coordination::REFERENCE_SECTION,
+        RunOptions::prototype(),
+        &NewtonOptions::default(),
+    )
+    .expect("G3 has a fixed point")
+}
+
+fn read_json(p: &Path) -> Value {
+    serde_json::from_str(&std::fs::read_to_string(p).unwrap()).unwrap()
+}
+
+/// Decodes a PNG: its size and whether any pixel has the given RGB colour.
+fn png_info(p: &Path, rgb: [u8; 3]) -> (u32, u32, bool) {
+    let f = std::fs::File::open(p).unwrap_or_else(|e| panic!("{}: {e}", p.display()));
+    let mut r = png::Decoder::new(std::io::BufReader::new(f))
+        .read_info()
+        .unwrap();
+    let mut buf = vec![0; r.output_buffer_size()];
+    let info = r.next_frame(&mut buf).unwrap();
+    assert_eq!(info.color_type, png::ColorType::Rgb);
+    let has = buf[..info.buffer_size()].chunks(3).any(|px| px == rgb);
+    (info.width, info.height, has)
+}
+
+/// serde_json's default float parser is within an ulp or so of the printed shortest
+/// round-trip form; 1e-12 relative is far below any figure-relevant difference.
+fn close(a: f64, b: f64) -> bool {
+    (a - b).abs() <= 1e-12 * b.abs().max(1.0)
+}
+
+const BLUE: [u8; 3] = [0, 114, 178];
+
+#[test]
+fn show_draws_figure_8_the_grf_and_a_summary_of_the_gait() {
+    let d = tempfile::tempdir().unwrap();
+    let g = g3();
+    let gp = d.path().join("g3.json");
+    std::fs::write(&gp, g.to_json()).unwrap();
+    let out = d.path().join("show");
+    let o = gaitlab(&[
+        "gait",
+        "show",
+        gp.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    // 1100 × 800 and 1100 × 720 logical pixels at the 2× scale of every figure
+    assert_eq!(
+        png_info(&out.join("gait_cycle.png"), BLUE),
+        (2200, 1600, true)
+    );
+    assert_eq!(
+        png_info(&out.join("gait_grf.png"), BLUE),
+        (2200, 1440, true)
+    );
+
+    let s = read_json(&out.join("gait_summary.json"));
+    let m = serde_json::to_value(g.metrics).unwrap();
+    for (k, v) in m.as_object().unwrap() {
+        match v {
+            Value::Object(inner) => {
+                for (k2, v2) in inner {
+                    let got = s["metrics"][k][k2].as_f64().unwrap();
+                    assert!(close(got, v2.as_f64().unwrap()), "{k}.{k2}: {got} vs {v2}");
+                }
+            }
+            Value::Number(n) if n.is_u64() => assert_eq!(&s["metrics"][k], v, "{k}"),
+            _ => {
+                let got = s["metrics"][k].as_f64().unwrap();
+                assert!(close(got, v.as_f64().unwrap()), "{k}: {got} vs {v}");
+            }
+        }
+    }
+    assert!(close(
+        s["spectral_radius"].as_f64().unwrap(),
+        g.spectral_radius
+    ));
+    assert!(close(
+        s["fixed_point_residual"].as_f64().unwrap(),
+        g.fixed_point_residual
+    ));
+    assert!(close(s["cost"].as_f64().unwrap(), g.cost));
+    assert_eq!(s["gait_sha256"].as_str().unwrap().len(), 64);
+
+    // Table 2 of the thesis, with (gait − Table 2) / Table 2
+    let t2 = s["table2"].as_array().unwrap();
+    let expected = [
+        ("speed_m_s", g.metrics.speed_m_s, 0.865),
+        ("step_length_m", g.metrics.step_length_m, 0.5),
+        ("cadence_steps_min", g.metrics.cadence_steps_min, 101.5),
+        ("stance_pct", g.metrics.stance_pct, 63.0),
+        ("peak_hip_deg", g.metrics.peak_hip_deg, 32.7),
+        ("peak_knee_deg", g.metrics.peak_knee_deg, 62.2),
+    ];
+    assert_eq!(t2.len(), expected.len());
+    for (row, (name, value, table)) in t2.iter().zip(expected) {
+        assert_eq!(row["metric"], name);
+        assert!(close(row["gait"].as_f64().unwrap(), value), "{name}");
+        assert_eq!(row["table2"].as_f64().unwrap(), table, "{name}");
+        let rel = row["relative_difference"].as_f64().unwrap();
+        assert!(close(rel, (value - table) / table), "{name}: {rel}");
+    }
+    let figs = s["figures"].as_array().unwrap();
+    assert_eq!(figs[0]["file"], "gait_cycle.png");
+    assert!(figs[0]["caption"].as_str().unwrap().contains("N·m"));
+    assert_eq!(figs[1]["file"], "gait_grf.png");
+    assert!(
+        figs[1]["caption"]
+            .as_str()
+            .unwrap()
+            .contains("body weights")
+    );
+    // no temporary files left behind
+    let mut names: Vec<String> = std::fs::read_dir(&out)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    names.sort();
+    assert_eq!(
+        names,
+        ["gait_cycle.png", "gait_grf.png", "gait_summary.json"]
+    );
+}
+
+#[test]
+fn design_that_stops_infeasible_exits_2_lists_the_violations_and_writes_no_gait() {
+    let d = tempfile::tempdir().unwrap();
+    let out = d.path().join("gait.json");
+    let report = d.path().join("infeasible.json");
+    let o = gaitlab(&[
+        "gait",
+        "design",
+        "--max-iterations",
+        "1",
+        "--jobs",
+        "2",
+        "--quiet",
+        "--report",
+        report.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(!out.exists(), "an infeasible design must not write --out");
+    assert!(err.contains("no feasible gait"), "{err}");
+    assert!(err.contains("violated constraints"), "{err}");
+    // the listed violations, largest first
+    let listed: Vec<f64> = err
+        .lines()
+        .filter_map(|l| l.split("violation ").nth(1))
+        .filter_map(|r| r.split_whitespace().next()?.parse().ok())
+        .collect();
+    assert!(!listed.is_empty(), "{err}");
+    assert!(listed.windows(2).all(|w| w[0] >= w[1]), "{listed:?}");
+
+    let r = read_json(&report);
+    assert_eq!(r["outcome"], "infeasible");
+    assert_eq!(r["status"], "max_iterations");
+    assert_eq!(r["z"].as_array().unwrap().len(), 17);
+    let cons = r["constraints"].as_array().unwrap();
+    // 5 periodicity/speed equalities + step length (fixed by default) + 18 inequalities
+    assert_eq!(cons.len(), 24);
+    let worst = cons
+        .iter()
+        .map(|c| c["violation"].as_f64().unwrap())
+        .fold(0.0, f64::max);
+    assert!(close(worst, r["largest_violation"].as_f64().unwrap()));
+    assert!(close(worst, listed[0]) || (worst - listed[0]).abs() < 1e-3 * worst);
+}
+
+#[test]
+fn bad_inputs_exit_1_naming_the_file_and_field() {
+    let d = tempfile::tempdir().unwrap();
+    let out = d.path().join("gait.json");
+    let outs = out.to_str().unwrap();
+    let missing = d.path().join("no_such_model.toml");
+    let o = gaitlab(&[
+        "gait",
+        "design",
+        "--model",
+        missing.to_str().unwrap(),
+        "--out",
+        outs,
+    ]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert!(err.contains("no_such_model.toml"), "{err}");
+
+    let settings = d.path().join("design.toml");
+    std::fs::write(&settings, "speed_m_s = 0.8\nstep_lenght_m = 0.5\n").unwrap();
+    let o = gaitlab(&[
+        "gait",
+        "design",
+        "--settings",
+        settings.to_str().unwrap(),
+        "--out",
+        outs,
+    ]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert!(
+        err.contains("design.toml") && err.contains("step_lenght_m"),
+        "{err}"
+    );
+
+    let bad_gait = d.path().join("bad.json");
+    std::fs::write(&bad_gait, "{\"format_version\": 1}\n").unwrap();
+    let o = gaitlab(&[
+        "gait",
+        "show",
+        bad_gait.to_str().unwrap(),
+        "--out",
+        d.path().join("fig").to_str().unwrap(),
+    ]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert!(err.contains("bad.json") && err.contains("line 1"), "{err}");
+    assert!(!out.exists() && !d.path().join("fig").exists());
+}
+
+#[test]
+fn outputs_never_go_into_a_session_folder_or_over_the_start_gait() {
+    let d = tempfile::tempdir().unwrap();
+    let session = d.path().join("S01");
+    std::fs::create_dir_all(&session).unwrap();
+    std::fs::write(session.join("session.toml"), "").unwrap();
+    let inside = session.join("gait.json");
+    let o = gaitlab(&["gait", "design", "--out", inside.to_str().unwrap()]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert!(err.contains("session folder"), "{err}");
+    assert!(!inside.exists());
+
+    let gp = d.path().join("g3.json");
+    std::fs::write(&gp, g3().to_json()).unwrap();
+    let before = std::fs::read(&gp).unwrap();
+    let o = gaitlab(&[
+        "gait",
+        "design",
+        "--from",
+        gp.to_str().unwrap(),
+        "--out",
+        gp.to_str().unwrap(),
+    ]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert!(err.contains("overwrite the --from gait"), "{err}");
+    assert_eq!(std::fs::read(&gp).unwrap(), before);
+
+    let o = gaitlab(&[
+        "gait",
+        "show",
+        gp.to_str().unwrap(),
+        "--out",
+        session.join("figs").to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(!session.join("figs").exists());
+}
