@@ -472,6 +472,7 @@ pub fn solve<P: Problem>(
             id
         });
     let mut scaled = start.hessian.is_some();
+    let mut reset_since_accept = false;
     let mut rho = start.rho.unwrap_or(s.rho_initial);
     let mut log = Vec::new();
     let (mut lambda_eq, mut lambda_ineq) = (vec![0.0; e.eq.len()], vec![0.0; e.ineq.len()]);
@@ -583,9 +584,23 @@ pub fn solve<P: Problem>(
         let Some((x_new, e_new)) = accepted else {
             on_iteration(&rec);
             log.push(rec);
+            // A quasi-Newton matrix gone stale (curvature learnt far from here) can make the
+            // QP step useless even with exact gradients: restart it from a scaled identity
+            // once before giving up.
+            if !reset_since_accept {
+                let diag = (0..n)
+                    .map(|i| b[i * n + i].abs())
+                    .fold(0.0, f64::max)
+                    .max(1e-8);
+                b.iter_mut().for_each(|v| *v = 0.0);
+                (0..n).for_each(|i| b[i * n + i] = diag);
+                reset_since_accept = true;
+                continue;
+            }
             status = SqpStatus::LineSearchFailed;
             break;
         };
+        reset_since_accept = false;
         rec.alpha = alpha;
         on_iteration(&rec);
         log.push(rec);
