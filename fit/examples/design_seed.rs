@@ -15,12 +15,12 @@ fn main() {
         touchdown: TouchdownModel::Compliant,
         ..BipedParams::default()
     };
-    let mut s = DesignSettings::default();
-    s.step_length_m = None;
-    s.max_step_asymmetry_m = 1.0;
-    s.speed_m_s = std::env::var("SPEED")
-        .map(|v| v.parse().unwrap())
-        .unwrap_or(0.75);
+    let s = DesignSettings {
+        step_length_m: None,
+        max_step_asymmetry_m: 1.0,
+        speed_m_s: std::env::var("SPEED").map_or(0.75, |v| v.parse().unwrap()),
+        ..DesignSettings::default()
+    };
     let p = GaitDesign::new(model, Gains::default(), s);
     let n: usize = std::env::var("N")
         .map(|v| v.parse().unwrap())
