@@ -4,7 +4,7 @@
 //! iteration from the default guess, which cannot reach feasibility (violations of order 1),
 //! to check the infeasible path: exit code 2, the violated constraints on stderr, no gait.json.
 
-use gaitlab_e2e::gaitlab;
+use gaitlab_e2e::{gaitlab, repo_root};
 use gaitlab_fit::biped::{BipedParams, RunOptions};
 use gaitlab_fit::control::Coordination;
 use gaitlab_fit::gait::{Gait, solve_gait};
@@ -46,6 +46,48 @@ fn close(a: f64, b: f64) -> bool {
     (a - b).abs() <= 1e-12 * b.abs().max(1.0)
 }
 
+/// docs/outputs.md from the `gait design` section through the end of the `gait show` one.
+fn gait_docs() -> String {
+    let doc = std::fs::read_to_string(repo_root().join("docs/outputs.md")).unwrap();
+    let start = doc
+        .find("## `gaitlab gait design")
+        .expect("a gait design section");
+    let show = doc[start..]
+        .find("## `gaitlab gait show")
+        .map(|i| start + i)
+        .expect("a gait show section");
+    let end = doc[show + 3..]
+        .find("\n## ")
+        .map_or(doc.len(), |e| show + 3 + e);
+    doc[start..end].to_string()
+}
+
+/// Every object key of `v`, recursively.
+fn keys(v: &Value, out: &mut Vec<String>) {
+    match v {
+        Value::Object(m) => {
+            for (k, x) in m {
+                out.push(k.clone());
+                keys(x, out);
+            }
+        }
+        Value::Array(a) => a.iter().for_each(|x| keys(x, out)),
+        _ => {}
+    }
+}
+
+fn assert_documented(what: &str, v: &Value) {
+    let doc = gait_docs();
+    let mut ks = Vec::new();
+    keys(v, &mut ks);
+    for k in ks {
+        assert!(
+            doc.contains(&format!("`{k}`")) || doc.contains(&format!("`{k}[]`")),
+            "{what}: field `{k}` is not documented in docs/outputs.md's gait sections"
+        );
+    }
+}
+
 const BLUE: [u8; 3] = [0, 114, 178];
 
 #[test]
@@ -74,6 +116,10 @@ fn show_draws_figure_8_the_grf_and_a_summary_of_the_gait() {
     );
 
     let s = read_json(&out.join("gait_summary.json"));
+    assert_documented("gait_summary.json", &s);
+    let mut gait_json: Value = serde_json::from_str(&g.to_json()).unwrap();
+    gait_json["provenance"] = Value::Null;
+    assert_documented("gait.json", &gait_json);
     let m = serde_json::to_value(g.metrics).unwrap();
     for (k, v) in m.as_object().unwrap() {
         match v {
@@ -174,6 +220,7 @@ fn design_that_stops_infeasible_exits_2_lists_the_violations_and_writes_no_gait(
     assert!(listed.windows(2).all(|w| w[0] >= w[1]), "{listed:?}");
 
     let r = read_json(&report);
+    assert_documented("the infeasibility report", &r);
     assert_eq!(r["outcome"], "infeasible");
     assert_eq!(r["status"], "max_iterations");
     assert_eq!(r["z"].as_array().unwrap().len(), 17);

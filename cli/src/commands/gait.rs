@@ -205,6 +205,7 @@ fn settings(a: &DesignArgs) -> Result<DesignSettings, Failure> {
         ("min_clearance_m", s.min_clearance_m),
         ("min_touchdown_speed_m_s", s.min_touchdown_speed_m_s),
         ("min_landing_rdd_m_s2", s.min_landing_rdd_m_s2),
+        ("min_landing_rd_m_s", s.min_landing_rd_m_s),
         ("max_torque_nm", s.max_torque_nm),
         ("max_step_asymmetry_m", s.max_step_asymmetry_m),
     ] {
@@ -795,6 +796,34 @@ mod tests {
         assert_eq!(rows[eq.len()]["violation"], 0.0);
         assert_eq!(p["iteration_log"].as_array().unwrap().len(), 3);
         assert_eq!(p["iteration_log"][1]["evaluations"], 30);
+        // every provenance field is documented in docs/outputs.md's gait design section
+        let doc = std::fs::read_to_string(
+            Path::new(env!("CARGO_MANIFEST_DIR")).join("../docs/outputs.md"),
+        )
+        .unwrap();
+        let start = doc.find("## `gaitlab gait design").unwrap();
+        let end = doc[start + 3..]
+            .find("\n## ")
+            .map_or(doc.len(), |e| start + 3 + e);
+        let section = &doc[start..end];
+        fn keys(v: &serde_json::Value, out: &mut Vec<String>) {
+            match v {
+                serde_json::Value::Object(m) => m.iter().for_each(|(k, x)| {
+                    out.push(k.clone());
+                    keys(x, out);
+                }),
+                serde_json::Value::Array(a) => a.iter().for_each(|x| keys(x, out)),
+                _ => {}
+            }
+        }
+        let mut ks = Vec::new();
+        keys(p, &mut ks);
+        for k in ks {
+            assert!(
+                section.contains(&format!("`{k}`")) || section.contains(&format!("`{k}[]`")),
+                "provenance field `{k}` is not documented in docs/outputs.md"
+            );
+        }
     }
 
     #[test]
