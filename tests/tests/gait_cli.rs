@@ -147,6 +147,35 @@ fn show_draws_figure_8_the_grf_and_a_summary_of_the_gait() {
     assert!(close(s["cost"].as_f64().unwrap(), g.cost));
     assert_eq!(s["gait_sha256"].as_str().unwrap().len(), 64);
 
+    // the event lines: AS lasts the assisted leg's swing, US the unassisted leg's, and the
+    // cycle is the gait's (stance = cycle − swing, metrics.rs)
+    let ev: Vec<(String, f64)> = s["events"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|e| {
+            (
+                e["event"].as_str().unwrap().to_string(),
+                e["t_s"].as_f64().unwrap(),
+            )
+        })
+        .collect();
+    let names: Vec<&str> = ev.iter().map(|e| e.0.as_str()).collect();
+    assert_eq!(names, ["AL", "AI", "UL", "UI", "AL"]);
+    let m = &g.metrics;
+    let cycle = m.cycle_time_s;
+    assert_eq!(ev[0].1, 0.0);
+    assert!(close(ev[4].1, cycle));
+    let swing_a = cycle * (1.0 - m.stance_pct_assisted / 100.0);
+    let swing_u = cycle * (1.0 - m.stance_pct_unassisted / 100.0);
+    assert!(
+        (ev[1].1 - swing_a).abs() < 1e-12,
+        "AI {} vs {swing_a}",
+        ev[1].1
+    );
+    assert!((ev[3].1 - ev[2].1 - swing_u).abs() < 1e-12);
+    assert!(ev.windows(2).all(|w| w[0].1 < w[1].1), "{ev:?}");
+
     // Table 2 of the thesis, with (gait − Table 2) / Table 2
     let t2 = s["table2"].as_array().unwrap();
     let expected = [

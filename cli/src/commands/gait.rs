@@ -50,10 +50,10 @@ pub struct DesignArgs {
     #[arg(long)]
     pub model: Option<PathBuf>,
     /// Target average speed, m/s (default: the settings', Table 2's 0.865).
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     pub speed: Option<f64>,
     /// Target mean step length, m (default: the settings', Table 2's 0.5).
-    #[arg(long, conflicts_with = "free_step_length")]
+    #[arg(long, conflicts_with = "free_step_length", allow_hyphen_values = true)]
     pub step_length: Option<f64>,
     /// Leave the step length free (no step-length equality).
     #[arg(long)]
@@ -436,10 +436,13 @@ fn design_cmd(a: &DesignArgs) -> Result<Outcome, Failure> {
             Ok(Outcome::SomeFailed)
         }
         Err(e @ DesignError::Sqp(_)) => Err(Failure::Input(format!(
-            "{e} (the start point {} cannot be evaluated)",
+            "{e} (start: {}; a start must walk with the model, e.g. --from a gait of it)",
             a.from
                 .as_ref()
-                .map_or("default guess".to_string(), |p| p.display().to_string())
+                .map_or("the default guess, G3".to_string(), |p| format!(
+                    "--from {}",
+                    p.display()
+                ))
         ))),
     }
 }
@@ -588,8 +591,16 @@ struct Summary<'a> {
     fixed_point_residual: f64,
     cost: f64,
     metrics: &'a GaitMetrics,
+    /// The events of the drawn cycle, s from its AL.
+    events: Vec<EventTime>,
     table2: Vec<Table2Row>,
     figures: Vec<FigureEntry>,
+}
+
+#[derive(Serialize)]
+struct EventTime {
+    event: &'static str,
+    t_s: f64,
 }
 
 #[derive(Serialize)]
@@ -656,6 +667,10 @@ fn show(a: &ShowArgs) -> Result<Outcome, Failure> {
         fixed_point_residual: gait.fixed_point_residual,
         cost: gait.cost,
         metrics: &gait.metrics,
+        events: figures::gait::events(&r)
+            .iter()
+            .map(|&(event, t_s)| EventTime { event, t_s })
+            .collect(),
         table2: table2_rows(&gait.metrics),
         figures: figs
             .iter()
