@@ -33,7 +33,7 @@ fn every_subcommand_has_help() {
 
 #[test]
 fn unbuilt_commands_say_so_and_exit_3() {
-    for c in ["gait", "scenario", "fit", "export"] {
+    for c in ["fit"] {
         let out = Command::new(env!("CARGO_BIN_EXE_gaitlab"))
             .args([c, "x"])
             .output()
