@@ -253,6 +253,14 @@ fn design_that_stops_infeasible_exits_2_lists_the_violations_and_writes_no_gait(
     assert_eq!(r["outcome"], "infeasible");
     assert_eq!(r["status"], "max_iterations");
     assert_eq!(r["z"].as_array().unwrap().len(), 17);
+    // the log the progress bar saw: one iteration (the stability phase only starts from a
+    // feasible point)
+    let log = r["iteration_log"].as_array().unwrap();
+    assert_eq!(r["sqp"]["iterations"], log.len());
+    assert_eq!(r["sqp"]["solves"], 1);
+    assert_eq!(log.len(), 1);
+    assert_eq!(log[0]["iteration"], 0);
+    assert!(log[0]["violation"].as_f64().unwrap() > 1e-6);
     let cons = r["constraints"].as_array().unwrap();
     // 5 periodicity/speed equalities + step length (fixed by default) + 18 inequalities
     assert_eq!(cons.len(), 24);

@@ -345,7 +345,12 @@ fn design_cmd(a: &DesignArgs) -> Result<Outcome, Failure> {
         pb.enable_steady_tick(std::time::Duration::from_millis(200));
         pb
     };
+    // the iteration log as it happens (an infeasible design returns no log)
+    let seen = std::sync::Mutex::new(Vec::<IterationRecord>::new());
     let on_iter = |r: &IterationRecord| {
+        if let Ok(mut v) = seen.lock() {
+            v.push(r.clone());
+        }
         pb.inc(1);
         pb.set_message(format!("f = {:.5}, violation = {:.2e}", r.f, r.violation));
     };
@@ -363,6 +368,7 @@ fn design_cmd(a: &DesignArgs) -> Result<Outcome, Failure> {
     });
     let wall_s = t0.elapsed().as_secs_f64();
     pb.finish_and_clear();
+    let log = seen.into_inner().unwrap_or_default();
 
     match result {
         Ok(outcome) => {
@@ -416,8 +422,15 @@ fn design_cmd(a: &DesignArgs) -> Result<Outcome, Failure> {
                     "model_source": model_source,
                     "start": start_doc,
                     "wall_time_s": wall_s,
+                    "jobs": pool.current_num_threads(),
+                    "sqp": {
+                        "status": status,
+                        "solves": solves(&log),
+                        "iterations": log.len(),
+                    },
                     "constraints": constraint_rows(&settings, &constraints),
                     "z": z,
+                    "iteration_log": log,
                 });
                 let mut text = serde_json::to_string_pretty(&doc)
                     .map_err(|e| Failure::Input(format!("report: cannot serialise: {e}")))?;
