@@ -31,9 +31,12 @@ fn every_subcommand_has_help() {
     }
 }
 
+/// Commands in the interface that are not built yet.
+const UNBUILT: &[&str] = &["fit"];
+
 #[test]
 fn unbuilt_commands_say_so_and_exit_3() {
-    for c in ["fit"] {
+    for &c in UNBUILT {
         let out = Command::new(env!("CARGO_BIN_EXE_gaitlab"))
             .args([c, "x"])
             .output()
