@@ -9,6 +9,9 @@ fn main() {
     if let Ok(v) = std::env::var("STEP") {
         settings.step_length_m = v.parse().ok();
     }
+    if let Ok(v) = std::env::var("CAP1") {
+        settings.phase1_stability_cap = Some(v.parse().unwrap());
+    }
     if std::env::var_os("PHASE1").is_some() {
         settings.impose_stability = false;
     }

@@ -122,6 +122,11 @@ pub struct DesignSettings {
     pub tolerance: f64,
     /// SQP iteration limit (per phase).
     pub max_iterations: usize,
+    /// A looser cap on the stability bound during phase 1 (`None`: phase 1 ignores
+    /// stability). An unstable orbit's return map amplifies every change of z, which makes
+    /// periodicity ill-conditioned (measured: ‖∇ℓ1‖ ≈ 2e3 at a ρ ≈ 12 gait) and the line search
+    /// stall; a cap keeps phase 1 among near-stable orbits.
+    pub phase1_stability_cap: Option<f64>,
     /// Run phase 2 (NEC2) when phase 1's gait is not stable enough; off, the design stops at
     /// the first feasible gait (continuation runs use this).
     pub impose_stability: bool,
@@ -144,6 +149,7 @@ impl Default for DesignSettings {
             max_step_asymmetry_m: 0.05,
             tolerance: 1e-11,
             max_iterations: 150,
+            phase1_stability_cap: None,
             impose_stability: true,
         }
     }
@@ -321,7 +327,7 @@ impl GaitDesign {
         }
         // NEC2 with the patterns frozen along this cycle (the controller a device runs).
         let rho = match freeze_run(&c, &r) {
-            _ if !self.stability => 0.0,
+            _ if !self.stability && s.phase1_stability_cap.is_none() => 0.0,
             Some(frozen) => {
                 let sim = Simulator::new(
                     &self.dy,
@@ -442,7 +448,11 @@ impl GaitDesign {
             }
         };
         let ineq = vec![
-            (1.0 - s.stability_margin) - rho,
+            if self.stability {
+                1.0 - s.stability_margin
+            } else {
+                s.phase1_stability_cap.unwrap_or(1.0)
+            } - rho,
             fin(min_grf[0]) - s.min_grf_bw,
             fin(min_grf[1]) - s.min_grf_bw,
             fin(friction[0]),
