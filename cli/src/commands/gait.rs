@@ -186,6 +186,14 @@ fn settings(a: &DesignArgs) -> Result<DesignSettings, Failure> {
     if s.step_length_m.is_some_and(|l| !(l.is_finite() && l > 0.0)) {
         return Err(bad("step_length_m", "a step length > 0 m"));
     }
+    if s.phase1_stability_cap
+        .is_some_and(|c| !(c.is_finite() && c > 0.0))
+    {
+        return Err(bad(
+            "phase1_stability_cap",
+            "a bound > 0 on the spectral radius",
+        ));
+    }
     if s.max_iterations == 0 {
         return Err(bad("max_iterations", "at least 1 iteration"));
     }
