@@ -4,10 +4,8 @@
 //! prototype contact rules), on rayon's global pool (all cores), plus one surviving 50-step
 //! coordination run (the per-point cost when a gait's whole grid survives).
 
-use gaitlab_fit::biped::{BipedParams, Dynamics, RunOptions};
-use gaitlab_fit::control::Coordination;
-use gaitlab_fit::gait::{Gait, solve_gait};
-use gaitlab_fit::poincare::NewtonOptions;
+use gaitlab_fit::biped::Dynamics;
+use gaitlab_fit::gait::{Gait, reference_gait};
 use gaitlab_fit::scenario::ControllerKind;
 use gaitlab_fit::scenario::speed::{SpeedSettings, run_speed};
 use gaitlab_fit::scenario::stabilization::{StabilizationSettings, run_point, run_stabilization};
@@ -19,16 +17,7 @@ fn main() {
 
 fn g3() -> &'static Gait {
     static G: OnceLock<Gait> = OnceLock::new();
-    G.get_or_init(|| {
-        solve_gait(
-            BipedParams::default(),
-            &Coordination::reference(),
-            &Coordination::REFERENCE_SECTION,
-            RunOptions::prototype(),
-            &NewtonOptions::default(),
-        )
-        .expect("G3 solves")
-    })
+    G.get_or_init(|| reference_gait().expect("G3 solves"))
 }
 
 #[divan::bench(sample_count = 3)]

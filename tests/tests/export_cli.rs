@@ -3,20 +3,11 @@
 //! (docs/controller.schema.json), loaded back and simulated to the gait's fixed point.
 
 use gaitlab_e2e::{gaitlab, repo_root};
-use gaitlab_fit::biped::{BipedParams, Dynamics, RunOptions, Simulator};
-use gaitlab_fit::control::Coordination;
-use gaitlab_fit::gait::{Gait, solve_gait};
-use gaitlab_fit::poincare::NewtonOptions;
+use gaitlab_fit::biped::{Dynamics, Simulator};
+use gaitlab_fit::gait::Gait;
 
 fn reference_gait() -> Gait {
-    solve_gait(
-        BipedParams::default(),
-        &Coordination::reference(),
-        &Coordination::REFERENCE_SECTION,
-        RunOptions::prototype(),
-        &NewtonOptions::default(),
-    )
-    .expect("the reference gait solves")
+    gaitlab_fit::gait::reference_gait().expect("the reference gait solves")
 }
 
 fn schema() -> jsonschema::Validator {

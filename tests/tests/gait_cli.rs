@@ -5,22 +5,12 @@
 //! to check the infeasible path: exit code 2, the violated constraints on stderr, no gait.json.
 
 use gaitlab_e2e::{gaitlab, repo_root};
-use gaitlab_fit::biped::{BipedParams, RunOptions};
-use gaitlab_fit::control::Coordination;
-use gaitlab_fit::gait::{Gait, solve_gait};
-use gaitlab_fit::poincare::NewtonOptions;
+use gaitlab_fit::gait::{Gait, reference_gait};
 use serde_json::Value;
 use std::path::Path;
 
 fn g3() -> Gait {
-    solve_gait(
-        BipedParams::default(),
-        &Coordination::reference(),
-        &Coordination::REFERENCE_SECTION,
-        RunOptions::prototype(),
-        &NewtonOptions::default(),
-    )
-    .expect("G3 has a fixed point")
+    reference_gait().expect("G3 has a fixed point")
 }
 
 fn read_json(p: &Path) -> Value {

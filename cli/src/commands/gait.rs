@@ -724,10 +724,8 @@ fn show(a: &ShowArgs) -> Result<Outcome, Failure> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use gaitlab_fit::biped::RunOptions;
-    use gaitlab_fit::gait::solve_gait;
+    use gaitlab_fit::gait::reference_gait;
     use gaitlab_fit::optim::sqp::{Evaluation, SqpResult, SqpStatus};
-    use gaitlab_fit::poincare::NewtonOptions;
 
     fn record(iteration: usize, evaluations: usize) -> IterationRecord {
         IterationRecord {
@@ -763,14 +761,7 @@ mod tests {
     /// synthetic SQP result): gait.json is the gait with its provenance filled.
     #[test]
     fn a_designed_gait_is_written_with_its_provenance() {
-        let g = solve_gait(
-            BipedParams::default(),
-            &Coordination::reference(),
-            &Coordination::REFERENCE_SECTION,
-            RunOptions::prototype(),
-            &NewtonOptions::default(),
-        )
-        .unwrap();
+        let g = reference_gait().unwrap();
         let settings = DesignSettings::default();
         let (eq, ineq) = constraint_names(&settings);
         let constraints: Vec<(String, f64, f64)> = eq

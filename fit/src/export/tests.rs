@@ -1,22 +1,13 @@
 use super::*;
 use crate::biped::sim::biped_fixed_point;
-use crate::gait::solve_gait;
+use crate::gait::reference_gait;
 use crate::poincare::NewtonOptions;
 use std::sync::OnceLock;
 
 /// The reference gait (G3 of research/biped-spike.md, prototype contact rules), solved once.
 fn gait() -> &'static Gait {
     static G: OnceLock<Gait> = OnceLock::new();
-    G.get_or_init(|| {
-        solve_gait(
-            BipedParams::default(),
-            &Coordination::reference(),
-            &Coordination::REFERENCE_SECTION,
-            RunOptions::prototype(),
-            &NewtonOptions::default(),
-        )
-        .expect("the reference gait solves")
-    })
+    G.get_or_init(|| reference_gait().expect("the reference gait solves"))
 }
 
 #[test]

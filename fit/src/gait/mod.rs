@@ -14,4 +14,4 @@ pub mod solve;
 
 pub use file::{GAIT_FORMAT_VERSION, Gait, GaitError};
 pub use metrics::{GaitMetrics, PeakTorques, cycle_metrics};
-pub use solve::{SolveError, evaluate_frozen, freeze_run, solve_gait};
+pub use solve::{SolveError, evaluate_frozen, freeze_run, reference_gait, solve_gait};

@@ -124,6 +124,19 @@ pub fn freeze_run(c: &Coordination, r: &RunResult) -> Option<Controller> {
     freeze(c, &r.swings)
 }
 
+/// The reference gait G3 of research/biped-spike.md (the prototype's patterns, its fixed point
+/// re-solved, patterns frozen) under the prototype's contact rules — the one gait every
+/// scenario, export and figure test can start from.
+pub fn reference_gait() -> Result<Gait, SolveError> {
+    solve_gait(
+        BipedParams::default(),
+        &Coordination::reference(),
+        &Coordination::REFERENCE_SECTION,
+        RunOptions::prototype(),
+        &NewtonOptions::default(),
+    )
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -132,14 +145,7 @@ mod tests {
     fn reference_patterns_give_the_prototype_gait_and_round_trip_through_json() {
         // G3 of research/biped-spike.md (see biped::sim's test of the same fixed point):
         // X* to the printed 3–4 digits, ρ 0.86, speed 0.928 m/s, cycle 0.992 s.
-        let g = solve_gait(
-            BipedParams::default(),
-            &Coordination::reference(),
-            &Coordination::REFERENCE_SECTION,
-            RunOptions::prototype(),
-            &NewtonOptions::default(),
-        )
-        .unwrap();
+        let g = reference_gait().unwrap();
         assert!(g.fixed_point_residual < 1e-10, "{}", g.fixed_point_residual);
         assert!(!g.coordination.assisted.match_start && !g.coordination.unassisted.match_start);
         assert!(
@@ -165,14 +171,7 @@ mod tests {
 
     #[test]
     fn a_bad_gait_file_names_the_field() {
-        let g = solve_gait(
-            BipedParams::default(),
-            &Coordination::reference(),
-            &Coordination::REFERENCE_SECTION,
-            RunOptions::prototype(),
-            &NewtonOptions::default(),
-        )
-        .unwrap();
+        let g = reference_gait().unwrap();
         let mut v: serde_json::Value = serde_json::from_str(&g.to_json()).unwrap();
         v["format_version"] = 7.into();
         let e = Gait::from_json(&v.to_string(), "g.json")

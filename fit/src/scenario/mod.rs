@@ -322,25 +322,13 @@ impl GaitInfo {
 #[cfg(test)]
 pub(crate) mod tests {
     use super::*;
-    use crate::biped::{BipedParams, RunOptions};
-    use crate::control::Coordination;
-    use crate::gait::solve_gait;
-    use crate::poincare::NewtonOptions;
+    use crate::gait::reference_gait;
     use std::sync::OnceLock;
 
     /// G3 of research/biped-spike.md as a Gait (prototype contact rules), solved once.
     pub(crate) fn g3() -> &'static Gait {
         static G: OnceLock<Gait> = OnceLock::new();
-        G.get_or_init(|| {
-            solve_gait(
-                BipedParams::default(),
-                &Coordination::reference(),
-                &Coordination::REFERENCE_SECTION,
-                RunOptions::prototype(),
-                &NewtonOptions::default(),
-            )
-            .expect("G3 solves")
-        })
+        G.get_or_init(|| reference_gait().expect("G3 solves"))
     }
 
     #[test]
