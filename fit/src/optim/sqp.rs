@@ -280,8 +280,9 @@ fn fd_gradients<P: Problem>(
     Ok((g, evals))
 }
 
-/// A dense matrix given as rows, to CSC.
-fn csc(
+/// A dense matrix given by its entries, to clarabel's CSC (zeros dropped; `upper_only` keeps
+/// the upper triangle, as clarabel wants for the quadratic term).
+pub fn csc(
     rows: usize,
     cols: usize,
     get: impl Fn(usize, usize) -> f64,

@@ -23,7 +23,7 @@
 
 use crate::control::bezier::MAX_DEGREE;
 use crate::control::{Coordination, Gains, SwingPattern};
-use clarabel::algebra::CscMatrix;
+use crate::optim::sqp::csc;
 use clarabel::solver::{
     DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT,
 };
@@ -84,25 +84,6 @@ pub fn bernstein(m: usize, k: usize, s: f64) -> f64 {
         c = c * (m - i) as f64 / (i + 1) as f64;
     }
     c * s.powi(k as i32) * (1.0 - s).powi((m - k) as i32)
-}
-
-fn csc(rows: usize, cols: usize, get: impl Fn(usize, usize) -> f64, upper: bool) -> CscMatrix<f64> {
-    let mut colptr = vec![0usize];
-    let (mut rowval, mut nzval) = (Vec::new(), Vec::new());
-    for j in 0..cols {
-        for i in 0..rows {
-            if upper && i > j {
-                break;
-            }
-            let v = get(i, j);
-            if v != 0.0 {
-                rowval.push(i);
-                nzval.push(v);
-            }
-        }
-        colptr.push(rowval.len());
-    }
-    CscMatrix::new(rows, cols, colptr, rowval, nzval)
 }
 
 /// Least-squares Bézier row of degree `degree` through points (s_i, y_i) under `c`:
