@@ -178,7 +178,7 @@ where
     E: std::fmt::Debug + std::fmt::Display,
     F: FnMut(&[f64]) -> Result<Vec<f64>, E>,
 {
-    newton(&mut Serial(map), x0, opt)
+    newton(&mut Serial(map), x0, None, opt)
 }
 
 /// [`fixed_point`] with the Jacobians' columns evaluated on two threads.
@@ -191,10 +191,31 @@ where
     E: std::fmt::Debug + std::fmt::Display + Send,
     F: Fn(&[f64]) -> Result<Vec<f64>, E> + Sync,
 {
-    newton(&mut Parallel(map), x0, opt)
+    newton(&mut Parallel(map), x0, None, opt)
 }
 
-fn newton<E, M>(m: &mut M, x0: &[f64], opt: &NewtonOptions) -> Result<FixedPoint, PoincareError<E>>
+/// [`fixed_point_parallel`] starting with chord steps on a known Jacobian `jac0` of P near
+/// `x0` (replaced by a fresh one as soon as a step fails to cut the residual tenfold): a
+/// sequence of nearby solves pays for one Jacobian instead of one each.
+pub fn fixed_point_seeded<E, F>(
+    map: &F,
+    x0: &[f64],
+    jac0: DMatrix<f64>,
+    opt: &NewtonOptions,
+) -> Result<FixedPoint, PoincareError<E>>
+where
+    E: std::fmt::Debug + std::fmt::Display + Send,
+    F: Fn(&[f64]) -> Result<Vec<f64>, E> + Sync,
+{
+    newton(&mut Parallel(map), x0, Some(jac0), opt)
+}
+
+fn newton<E, M>(
+    m: &mut M,
+    x0: &[f64],
+    jac0: Option<DMatrix<f64>>,
+    opt: &NewtonOptions,
+) -> Result<FixedPoint, PoincareError<E>>
 where
     E: std::fmt::Debug + std::fmt::Display,
     M: MapWithJacobian<E>,
@@ -210,7 +231,7 @@ where
     let mut px = m.eval(&x).map_err(PoincareError::Map)?;
     let mut r = resid(&x, &px);
     let mut it = 0;
-    let mut jac: Option<DMatrix<f64>> = None;
+    let mut jac: Option<DMatrix<f64>> = jac0.filter(|j| j.shape() == (n, n));
     while r > opt.tol {
         if it >= opt.max_iter {
             return Err(PoincareError::NoConvergence {
@@ -318,6 +339,15 @@ mod tests {
         let par = jacobian_parallel(&map, &x, &opt).unwrap();
         assert_eq!(serial, par);
         let fp = fixed_point_parallel(&map, &[1.3, 1.5, 2.9], &opt).unwrap();
+        // seeded with the Jacobian at the solution, Newton takes chord steps to the same point
+        // (a wrong-sized seed is ignored)
+        let seeded = fixed_point_seeded(&map, &[1.05, 1.95, 3.05], fp.jacobian.clone(), &opt)
+            .unwrap();
+        let bad = fixed_point_seeded(&map, &[1.05, 1.95, 3.05], DMatrix::zeros(2, 2), &opt)
+            .unwrap();
+        for k in 0..3 {
+            assert!((seeded.x[k] - fp.x[k]).abs() < 1e-10 && (bad.x[k] - fp.x[k]).abs() < 1e-10);
+        }
         assert!(
             (fp.x[0] - 1.0).abs() < 1e-10
                 && (fp.x[1] - 2.0).abs() < 1e-10

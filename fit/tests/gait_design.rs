@@ -6,7 +6,7 @@ use gaitlab_fit::biped::{BipedParams, PhaseName};
 use gaitlab_fit::control::{Coordination, Gains};
 use gaitlab_fit::gait::design::{
     DesignError, DesignSettings, GaitDesign, decode, default_guess, design, encode, ks_max, ks_min,
-    spectral_bound,
+    reference_guess, spectral_bound,
 };
 use gaitlab_fit::gait::solve::cycle;
 use gaitlab_fit::optim::sqp::Start;
@@ -38,7 +38,7 @@ fn gelfand_bound_is_above_the_spectral_radius_and_exact_for_a_normal_matrix() {
 
 #[test]
 fn encode_and_decode_are_inverse_on_the_free_coefficients() {
-    let z = default_guess();
+    let z = reference_guess();
     let (c, x) = decode(&z, Gains::default());
     assert_eq!(encode(&c, &x), z);
     assert_eq!(x, Coordination::REFERENCE_SECTION);
@@ -57,7 +57,7 @@ fn an_infeasible_stop_names_the_violated_constraints() {
     let e = design(
         &mut p,
         &Start {
-            x: default_guess(),
+            x: reference_guess(),
             ..Start::default()
         },
         &|_| {},
@@ -73,7 +73,7 @@ fn an_infeasible_stop_names_the_violated_constraints() {
             // G3 scuffs and its unassisted hip torque is 6× the limit (research/biped-spike.md)
             let v = |n: &str| constraints.iter().find(|c| c.0 == n).unwrap().1;
             assert!(v("peak |u3|") < 0.0);
-            assert_eq!(constraints.len(), 6 + 18);
+            assert_eq!(constraints.len(), 2 + 20);
         }
         other => panic!("{other}"),
     }
@@ -81,15 +81,8 @@ fn an_infeasible_stop_names_the_violated_constraints() {
 
 #[test]
 fn from_a_feasible_start_the_design_returns_a_physical_periodic_gait() {
-    let doc: serde_json::Value = serde_json::from_str(
-        &std::fs::read_to_string(
-            std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
-                .join("tests/data/gait_design_075.json"),
-        )
-        .unwrap(),
-    )
-    .unwrap();
-    let z: Vec<f64> = serde_json::from_value(doc["z"].clone()).unwrap();
+    let z = default_guess();
+    assert_eq!(z.len(), gaitlab_fit::gait::design::Layout::N);
     let settings = DesignSettings {
         speed_m_s: 0.75,
         step_length_m: None,
@@ -142,4 +135,41 @@ fn from_a_feasible_start_the_design_returns_a_physical_periodic_gait() {
         .map(|s| s.y_hip_m - 0.5 * s.phi_thigh_rad.cos() - 0.5 * s.phi_shank_rad.cos())
         .fold(f64::INFINITY, f64::min);
     assert!(lowest >= 0.0099, "{lowest}");
+}
+
+#[test]
+fn the_reduced_problem_evaluates_at_a_true_fixed_point_whatever_its_anchor() {
+    use gaitlab_fit::gait::nested::{NestedDesign, patterns_of};
+    use gaitlab_fit::optim::sqp::Problem;
+    let z = default_guess();
+    assert_eq!(z.len(), gaitlab_fit::gait::design::Layout::N);
+    let p = GaitDesign::new(
+        BipedParams::default(),
+        Gains::default(),
+        DesignSettings {
+            speed_m_s: 0.75,
+            step_length_m: None,
+            ..DesignSettings::default()
+        },
+    );
+    let n = NestedDesign::new(&p, &z).unwrap();
+    let zp = patterns_of(&z);
+    // a nearby pattern: its fixed point, solved from the anchor, is periodic to Newton's 1e-11
+    let mut zq = zp.clone();
+    zq[0] += 2e-3;
+    zq[8] -= 1e-3;
+    let zf = n.full_vector(&zq).unwrap();
+    let full = p.point(&zf).unwrap();
+    for k in 0..4 {
+        assert!(full.value.eq[k].abs() < 1e-10, "{:?}", full.value.eq);
+    }
+    // the values do not depend on where Newton started: re-anchor at zq and evaluate zp
+    let a = n.eval(&zp).unwrap();
+    n.accept(&zq);
+    let b = n.eval(&zp).unwrap();
+    assert_eq!(a.eq.len(), 1);
+    for (x, y) in a.eq.iter().chain(&a.ineq).zip(b.eq.iter().chain(&b.ineq)) {
+        assert!((x - y).abs() < 1e-8, "{x} vs {y}");
+    }
+    assert!((a.f - b.f).abs() < 1e-9 * a.f.abs());
 }

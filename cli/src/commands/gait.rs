@@ -14,7 +14,7 @@ use gaitlab_fit::biped::{BipedParams, Dynamics};
 use gaitlab_fit::control::{Coordination, Gains};
 use gaitlab_fit::gait::Gait;
 use gaitlab_fit::gait::design::{
-    ACCEPT_VIOLATION, DesignError, DesignOutcome, DesignSettings, GaitDesign, constraint_names,
+    ACCEPT_VIOLATION, DesignError, DesignOutcome, DesignSettings, GaitDesign, design_constraint_names,
     default_guess, design, encode, table2,
 };
 use gaitlab_fit::gait::metrics::GaitMetrics;
@@ -34,9 +34,10 @@ pub struct GaitArgs {
 
 #[derive(clap::Subcommand)]
 pub enum GaitCommand {
-    /// Design a stable periodic gait (thesis §2.3.3): SQP on the Bézier coefficients and the
-    /// AL section state, min Σ∫u² dt / step length subject to periodicity, speed, stability
-    /// and contact constraints; writes gait.json.
+    /// Design a stable periodic gait (thesis §2.3.3): SQP on the Bézier coefficients (the AL
+    /// fixed point solved by Newton at every evaluation), min Σ∫u² dt / step length subject
+    /// to speed, step length, stability, range-of-motion and contact constraints; writes
+    /// gait.json.
     Design(DesignArgs),
     /// Draw a gait: DIR/gait_cycle.png (thesis Fig. 8), DIR/gait_grf.png and
     /// DIR/gait_summary.json (metrics against Table 2).
@@ -49,7 +50,7 @@ pub struct DesignArgs {
     /// `--from` gait's model, else Table 1.
     #[arg(long)]
     pub model: Option<PathBuf>,
-    /// Target average speed, m/s (default: the settings', Table 2's 0.865).
+    /// Target average speed, m/s (default: the settings', 0.846 = Table 2's step × cadence).
     #[arg(long, allow_hyphen_values = true)]
     pub speed: Option<f64>,
     /// Target mean step length, m (default: the settings', Table 2's 0.5).
@@ -235,7 +236,7 @@ fn violation(is_eq: bool, v: f64) -> f64 {
 
 /// The constraint table as JSON rows with their kind.
 fn constraint_rows(s: &DesignSettings, table: &[(String, f64, f64)]) -> Vec<serde_json::Value> {
-    let (eq, _) = constraint_names(s);
+    let (eq, _) = design_constraint_names(s);
     table
         .iter()
         .enumerate()
@@ -268,7 +269,8 @@ fn total_evaluations(log: &[IterationRecord], last_solve: usize) -> usize {
     total + last_solve
 }
 
-/// Number of SQP solves in the log (1, or 2 when the stability phase ran).
+/// Number of SQP solves in the log (each restarts `iteration`: the two phases and their
+/// restoration solves).
 fn solves(log: &[IterationRecord]) -> usize {
     1 + log
         .windows(2)
@@ -330,7 +332,7 @@ fn design_cmd(a: &DesignArgs) -> Result<Outcome, Failure> {
         None => (
             default_guess(),
             Coordination::reference().gains,
-            json!({"kind": "default_guess", "description": "reference gait G3 (research/biped-spike.md) and its fixed point"}),
+            json!({"kind": "default_guess", "description": "the 0.75 m/s periodic gait of fit/models/design_start_075.json (found from the reference gait G3 by speed continuation)"}),
         ),
     };
 
@@ -398,7 +400,7 @@ fn design_cmd(a: &DesignArgs) -> Result<Outcome, Failure> {
             constraints,
             z,
         }) => {
-            let (eq, _) = constraint_names(&settings);
+            let (eq, _) = design_constraint_names(&settings);
             let mut violated: Vec<(f64, &str, f64)> = constraints
                 .iter()
                 .enumerate()
@@ -460,7 +462,7 @@ fn design_cmd(a: &DesignArgs) -> Result<Outcome, Failure> {
             "{e} (start: {}; a start must walk with the model, e.g. --from a gait of it)",
             a.from
                 .as_ref()
-                .map_or("the default guess, G3".to_string(), |p| format!(
+                .map_or("the default guess (fit/models/design_start_075.json)".to_string(), |p| format!(
                     "--from {}",
                     p.display()
                 ))
@@ -763,7 +765,7 @@ mod tests {
     fn a_designed_gait_is_written_with_its_provenance() {
         let g = reference_gait().unwrap();
         let settings = DesignSettings::default();
-        let (eq, ineq) = constraint_names(&settings);
+        let (eq, ineq) = design_constraint_names(&settings);
         let constraints: Vec<(String, f64, f64)> = eq
             .iter()
             .map(|n| (n.to_string(), -1e-9, 0.5))

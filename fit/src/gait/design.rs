@@ -33,6 +33,7 @@ use crate::optim::sqp::{
     solve,
 };
 use crate::poincare::{NewtonOptions, jacobian};
+use super::nested::{NestedDesign, PERIODICITY_ROWS, patterns_of};
 use serde::{Deserialize, Serialize};
 
 /// Kreisselmeier–Steinhauser aggregate: a smooth upper bound of max(v) within ln(n)/k of it.
@@ -76,6 +77,10 @@ pub fn ks_min(v: impl Iterator<Item = f64> + Clone, k: f64) -> f64 {
 pub mod table2 {
     /// Speed [m/s] as printed (0.5 m × 101.5 / 60 s gives 0.846; see docs/RESULTS.md).
     pub const SPEED_M_S: f64 = 0.865;
+    /// The speed Table 2's own step length and cadence give [m/s]: the design's default
+    /// target, since a gait cannot have all three of the printed values (0.846 is 2.2 % below
+    /// the printed 0.865, inside the 5 %).
+    pub const SPEED_FROM_STEP_AND_CADENCE_M_S: f64 = STEP_LENGTH_M * CADENCE_STEPS_MIN / 60.0;
     /// Step length [m].
     pub const STEP_LENGTH_M: f64 = 0.5;
     /// Cadence [steps/min].
@@ -115,6 +120,11 @@ pub struct DesignSettings {
     pub min_landing_rd_m_s: f64,
     /// Largest |u| of any joint [N m].
     pub max_torque_nm: f64,
+    /// Largest assisted knee flexion [deg] and hip flexion (thigh ahead of vertical) [deg]:
+    /// a range of motion a walking person uses (Table 2: 62.2° and 32.7°). Without them the
+    /// optimiser folds the knee past 100° to clear the ground with a short, quick swing.
+    pub max_knee_deg: f64,
+    pub max_hip_deg: f64,
     /// Largest difference between the assisted and the unassisted step [m] (Table 2 has
     /// one step length; without this the optimiser trades one long step for one short).
     pub max_step_asymmetry_m: f64,
@@ -135,7 +145,7 @@ pub struct DesignSettings {
 impl Default for DesignSettings {
     fn default() -> Self {
         Self {
-            speed_m_s: table2::SPEED_M_S,
+            speed_m_s: table2::SPEED_FROM_STEP_AND_CADENCE_M_S,
             step_length_m: Some(table2::STEP_LENGTH_M),
             stability_margin: 0.1,
             min_grf_bw: 0.0,
@@ -146,6 +156,8 @@ impl Default for DesignSettings {
             min_landing_rdd_m_s2: 1.0,
             min_landing_rd_m_s: 0.02,
             max_torque_nm: 100.0,
+            max_knee_deg: 75.0,
+            max_hip_deg: 40.0,
             max_step_asymmetry_m: 0.05,
             tolerance: 1e-11,
             max_iterations: 150,
@@ -239,6 +251,8 @@ pub fn constraint_names(s: &DesignSettings) -> (Vec<&'static str>, Vec<&'static 
         "peak |u2|",
         "peak |u3|",
         "step symmetry",
+        "peak knee flexion",
+        "peak hip flexion",
     ];
     (eq, ineq)
 }
@@ -290,7 +304,7 @@ impl GaitDesign {
         }
     }
 
-    fn opts(&self) -> RunOptions {
+    pub(crate) fn opts(&self) -> RunOptions {
         RunOptions {
             tolerance: self.settings.tolerance,
             contact_checks: false,
@@ -351,6 +365,13 @@ impl GaitDesign {
         let bw = self.model.body_weight();
         let mu = self.model.friction_mu;
         let cyc: Vec<_> = r.samples.iter().filter(|p| p.step < 2).collect();
+        // KS sharpness 5/deg: ≤ ln(n)/5 ≈ 1.3° conservative. Angles as metrics.rs defines them.
+        let peak_knee_deg = ks_max(
+            cyc.iter()
+                .map(|p| (p.phi_shank_rad - p.phi_thigh_rad).to_degrees()),
+            5.0,
+        );
+        let peak_hip_deg = ks_max(cyc.iter().map(|p| (-p.phi_thigh_rad).to_degrees()), 5.0);
         // KS sharpness: 1/N m for torques (≤ ln(n) ≈ 7 N m conservative), 100/BW for forces,
         // 2000/m for clearance (≤ 3.5 mm).
         let peak_u = [
@@ -470,6 +491,8 @@ impl GaitDesign {
             (s.max_torque_nm - peak_u[1]) / 100.0,
             (s.max_torque_nm - peak_u[2]) / 100.0,
             (s.max_step_asymmetry_m - (a.step_length_m - u.step_length_m).abs()) * 10.0,
+            (s.max_knee_deg - peak_knee_deg) / 10.0,
+            (s.max_hip_deg - peak_hip_deg) / 10.0,
         ];
         let value = Evaluation {
             f: COST_SCALE * cycle_cost(&r),
@@ -556,9 +579,22 @@ pub enum DesignError {
     Final(#[from] SolveError),
 }
 
-/// The documented default guess: the reference pattern G3 of research/biped-spike.md and its
-/// fixed point (docs/RESULTS.md).
+/// The documented default guess: a periodic (unstable) gait at 0.75 m/s with very unequal
+/// steps, found from the reference gait G3 by speed continuation (fit/models/design_start_075.json
+/// says how; docs/RESULTS.md). G3 itself violates the torque limit sixfold and scuffs, and the
+/// reduced-space design does not reach feasibility from it within 150 iterations.
 pub fn default_guess() -> Vec<f64> {
+    let doc: serde_json::Value = serde_json::from_str(DEFAULT_START_JSON)
+        .expect("fit/models/design_start_075.json is valid JSON (checked by a test)");
+    serde_json::from_value(doc["z"].clone())
+        .expect("fit/models/design_start_075.json holds z (checked by a test)")
+}
+
+/// The bytes of fit/models/design_start_075.json.
+pub const DEFAULT_START_JSON: &str = include_str!("../../models/design_start_075.json");
+
+/// G3's design vector: the reference patterns and their fixed point.
+pub fn reference_guess() -> Vec<f64> {
     encode(&Coordination::reference(), &Coordination::REFERENCE_SECTION)
 }
 
@@ -581,8 +617,16 @@ fn sqp_settings(max_iterations: usize) -> SqpSettings {
     }
 }
 
+/// Names of the constraints [`design`] reports, in its order: [`constraint_names`] without
+/// the periodicity rows, which the reduced-space solve ([`super::nested`]) meets by
+/// construction.
+pub fn design_constraint_names(s: &DesignSettings) -> (Vec<&'static str>, Vec<&'static str>) {
+    let (eq, ineq) = constraint_names(s);
+    (eq[PERIODICITY_ROWS..].to_vec(), ineq)
+}
+
 fn table(problem: &GaitDesign, res: &SqpResult) -> (Vec<ConstraintRow>, (f64, String)) {
-    let (eq_names, ineq_names) = constraint_names(&problem.settings);
+    let (eq_names, ineq_names) = design_constraint_names(&problem.settings);
     let mut constraints = Vec::new();
     let mut worst = (0.0, String::new());
     for (k, n) in eq_names.iter().enumerate() {
@@ -602,23 +646,83 @@ fn table(problem: &GaitDesign, res: &SqpResult) -> (Vec<ConstraintRow>, (f64, St
     (constraints, worst)
 }
 
-/// Run the design from `start` in two phases: (1) everything but NEC2; (2) if the gait found
+/// One SQP solve in the reduced space from the full design vector `z` (its section state is
+/// the guess of the first fixed point); the result's `x` is the full vector again.
+fn solve_nested(
+    problem: &GaitDesign,
+    z: &[f64],
+    warm: Option<(&[f64], f64)>,
+    on_iteration: &(dyn Fn(&IterationRecord) + Sync),
+) -> Result<SqpResult, DesignError> {
+    let not_evaluable = |e| DesignError::Sqp(crate::optim::sqp::SqpError::Start(e));
+    let mut nested = NestedDesign::new(problem, z).map_err(not_evaluable)?;
+    let start = Start {
+        x: patterns_of(z),
+        hessian: warm.map(|w| w.0.to_vec()),
+        rho: warm.map(|w| w.1),
+    };
+    let mut res = solve(
+        &nested,
+        &start,
+        &sqp_settings(problem.settings.max_iterations),
+        on_iteration,
+    )?;
+    // Cost steps limited by the step bound can end a solve a little off the constraints
+    // (measured: 7.5e-4 m/s off the speed after 3 iterations from a feasible start);
+    // a short feasibility-only solve from there restores them at nearly the same cost.
+    let worst = violation_inf(&res.value);
+    if worst > ACCEPT_VIOLATION && worst < RESTORE_BELOW {
+        nested.feasibility_only = true;
+        let f = res.value.f;
+        let log = std::mem::take(&mut res.log);
+        let restart = Start {
+            x: res.x.clone(),
+            ..Start::default()
+        };
+        let mut r = solve(&nested, &restart, &sqp_settings(RESTORE_ITERATIONS), on_iteration)?;
+        if violation_inf(&r.value) < worst {
+            // report the true cost at the restored point
+            r.value.f = nested.inner.point(&nested.full_vector(&r.x).map_err(not_evaluable)?)
+                .map(|p| p.value.f)
+                .unwrap_or(f);
+            r.log = log.into_iter().chain(r.log).collect();
+            res = r;
+        } else {
+            res.log = log;
+        }
+    }
+    res.x = nested.full_vector(&res.x).map_err(not_evaluable)?;
+    Ok(res)
+}
+
+/// Largest violation a restoration solve starts from (beyond it the design stopped for a
+/// reason a feasibility step will not fix).
+const RESTORE_BELOW: f64 = 0.05;
+/// Iteration limit of a restoration solve.
+const RESTORE_ITERATIONS: usize = 30;
+
+fn violation_inf(e: &Evaluation) -> f64 {
+    e.eq.iter()
+        .map(|v| v.abs())
+        .chain(e.ineq.iter().map(|v| (-v).max(0.0)))
+        .fold(0.0, f64::max)
+}
+
+/// Run the design from `start` (a full design vector, [`Layout`]) in the reduced space of the
+/// patterns ([`super::nested`]), in two phases: (1) everything but NEC2; (2) if the gait found
 /// has a spectral radius above 1 − margin, again from there with NEC2 (its Gelfand bound)
 /// imposed. Phase 1 exists because the stability bound is far more curved than the other
 /// functions away from feasibility (measured: it moved by 0.25 over a step of 1e-3 where the
 /// linearisation predicted 3e-6) and stalled the line search when imposed from the start.
+/// The returned `sqp.x` (and an infeasible stop's `z`) is the full vector: fixed point and
+/// patterns.
 pub fn design(
     problem: &mut GaitDesign,
     start: &Start,
     on_iteration: &(dyn Fn(&IterationRecord) + Sync),
 ) -> Result<DesignOutcome, DesignError> {
     problem.stability = false;
-    let mut res = solve(
-        &*problem,
-        start,
-        &sqp_settings(problem.settings.max_iterations),
-        on_iteration,
-    )?;
+    let mut res = solve_nested(problem, &start.x, None, on_iteration)?;
     let (mut constraints, mut worst) = table(problem, &res);
     let mut log = res.log.clone();
     if worst.0 <= ACCEPT_VIOLATION {
@@ -636,17 +740,8 @@ pub fn design(
             && rho.is_none_or(|r| r > 1.0 - problem.settings.stability_margin)
         {
             problem.stability = true;
-            let warm = Start {
-                x: res.x.clone(),
-                hessian: Some(res.hessian.clone()),
-                rho: Some(res.rho),
-            };
-            res = solve(
-                &*problem,
-                &warm,
-                &sqp_settings(problem.settings.max_iterations),
-                on_iteration,
-            )?;
+            let (z, hessian, pen) = (res.x.clone(), res.hessian.clone(), res.rho);
+            res = solve_nested(problem, &z, Some((&hessian, pen)), on_iteration)?;
             (constraints, worst) = table(problem, &res);
             log.extend(res.log.iter().cloned());
         }

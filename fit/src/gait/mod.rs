@@ -10,6 +10,7 @@
 pub mod design;
 pub mod file;
 pub mod metrics;
+pub mod nested;
 pub mod solve;
 
 pub use file::{GAIT_FORMAT_VERSION, Gait, GaitError};

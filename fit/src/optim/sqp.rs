@@ -70,6 +70,10 @@ pub trait Problem: Sync {
     fn gradients(&self, _x: &[f64], _at: &Evaluation) -> Option<Gradients> {
         None
     }
+    /// Told of every accepted iterate, in order, before the gradients there are taken (a
+    /// problem that solves an inner system can re-anchor its warm start here; calls are
+    /// sequential, so results stay deterministic).
+    fn accept(&self, _x: &[f64]) {}
 }
 
 /// Settings, with defaults suited to simulation-based problems evaluated to ~1e-12.
@@ -606,6 +610,7 @@ pub fn solve<P: Problem>(
         on_iteration(&rec);
         log.push(rec);
 
+        p.accept(&x_new);
         let g_new = grads(&x_new, &e_new, it + 1, &mut evaluations)?;
         // Powell-damped BFGS on the Lagrangian with the new multipliers.
         let sv: Vec<f64> = x_new.iter().zip(&x).map(|(a, c)| a - c).collect();

@@ -1,0 +1,111 @@
+//! Development probe: the reduced-space (nested) design from a full design vector.
+use gaitlab_fit::biped::BipedParams;
+use gaitlab_fit::control::Gains;
+use gaitlab_fit::gait::design::*;
+use gaitlab_fit::gait::nested::*;
+use gaitlab_fit::optim::sqp::{Problem, SqpSettings, Start, solve};
+
+fn main() {
+    let mut settings = DesignSettings::default();
+    if let Ok(v) = std::env::var("STEP") {
+        settings.step_length_m = v.parse().ok();
+    }
+    if let Ok(v) = std::env::var("ASYM") {
+        settings.max_step_asymmetry_m = v.parse().unwrap();
+    }
+    if let Ok(v) = std::env::var("SPEED") {
+        settings.speed_m_s = v.parse().unwrap();
+    }
+    if let Ok(v) = std::env::var("ITER") {
+        settings.max_iterations = v.parse().unwrap();
+    }
+    let z0: Vec<f64> = match std::env::var("FROM") {
+        Ok(f) => {
+            let v: serde_json::Value =
+                serde_json::from_str(&std::fs::read_to_string(f).unwrap()).unwrap();
+            let z = if v.is_array() { v } else { v["z"].clone() };
+            serde_json::from_value(z).unwrap()
+        }
+        Err(_) => default_guess(),
+    };
+    let model = BipedParams {
+        touchdown: if std::env::var_os("COMPLIANT").is_some() {
+            gaitlab_fit::biped::TouchdownModel::Compliant
+        } else {
+            gaitlab_fit::biped::TouchdownModel::Rigid
+        },
+        ..BipedParams::default()
+    };
+    let mut p = GaitDesign::new(model, Gains::default(), settings);
+    p.stability = std::env::var_os("STAB").is_some();
+    let t = std::time::Instant::now();
+    let nd = NestedDesign::new(&p, &z0).unwrap();
+    eprintln!("anchor {:?}", t.elapsed());
+    let zp0 = patterns_of(&z0);
+    let t = std::time::Instant::now();
+    let e = nd.eval(&zp0).unwrap();
+    eprintln!("one eval {:?}", t.elapsed());
+    let (en, inn) = constraint_names(&p.settings);
+    for (n, v) in en[PERIODICITY_ROWS..].iter().zip(&e.eq) {
+        eprintln!("eq   {n:28} {v:+.5}");
+    }
+    for (n, v) in inn.iter().zip(&e.ineq) {
+        eprintln!("ineq {n:28} {v:+.5}");
+    }
+    let s = SqpSettings {
+        max_iterations: p.settings.max_iterations,
+        tol_kkt: 1e-6,
+        tol_feasibility: 1e-9,
+        fd_step: 1e-5,
+        max_step: 0.1,
+        rho_max: 1e3,
+        ..SqpSettings::default()
+    };
+    let t = std::time::Instant::now();
+    let res = solve(
+        &nd,
+        &Start {
+            x: zp0,
+            ..Default::default()
+        },
+        &s,
+        &|r| {
+            eprintln!(
+                "{:3} f {:.6} viol {:.2e} kkt {:.2e} step {:.2e} a {:.3} rho {:.1e} el {} ev {} {:.0?}",
+                r.iteration, r.f, r.violation, r.kkt, r.step, r.alpha, r.rho, r.elastic,
+                r.evaluations, t.elapsed()
+            )
+        },
+    )
+    .unwrap();
+    eprintln!("status {:?} in {:?}", res.status, t.elapsed());
+    for (k, n) in en[PERIODICITY_ROWS..].iter().enumerate() {
+        eprintln!("eq   {n:28} {:+.3e} λ {:+.3e}", res.value.eq[k], res.lambda_eq[k]);
+    }
+    for (k, n) in inn.iter().enumerate() {
+        eprintln!("ineq {n:28} {:+.3e} λ {:+.3e}", res.value.ineq[k], res.lambda_ineq[k]);
+    }
+    let z = nd.full_vector(&res.x).unwrap();
+    let pt = p.point(&z).unwrap();
+    let m = gaitlab_fit::gait::cycle_metrics(&pt.run.samples, &pt.run.steps);
+    eprintln!("metrics {m:?}");
+    eprintln!(
+        "steps {:.3} / {:.3}",
+        pt.run.steps[0].step_length_m, pt.run.steps[1].step_length_m
+    );
+    std::fs::write("/tmp/nested_z.json", serde_json::to_string(&z).unwrap()).unwrap();
+    let (c, x) = decode(&z, p.gains);
+    match gaitlab_fit::gait::solve_gait(
+        p.model,
+        &c,
+        &x,
+        p.polish_options(),
+        &gaitlab_fit::poincare::NewtonOptions::default(),
+    ) {
+        Ok(g) => {
+            eprintln!("polished: rho {:.4} ev {:?}", g.spectral_radius, g.eigenvalues);
+            std::fs::write("/tmp/nested_gait.json", g.to_json()).unwrap();
+        }
+        Err(e) => eprintln!("polish failed: {e}"),
+    }
+}
