@@ -16,15 +16,29 @@ fn main() {
     if let Ok(v) = std::env::var("SPEED") {
         settings.speed_m_s = v.parse().unwrap();
     }
+    if let Ok(v) = std::env::var("LANDF") {
+        settings.min_landing_force_bw = Some(v.parse().unwrap());
+    }
+    if std::env::var_os("EIG").is_some() {
+        settings.stability_measure = StabilityMeasure::SpectralRadius;
+    }
+    if let Ok(v) = std::env::var("MARGIN") {
+        settings.stability_margin = v.parse().unwrap();
+    }
     if let Ok(v) = std::env::var("ITER") {
         settings.max_iterations = v.parse().unwrap();
     }
     let z0: Vec<f64> = match std::env::var("FROM") {
         Ok(f) => {
             let v: serde_json::Value =
-                serde_json::from_str(&std::fs::read_to_string(f).unwrap()).unwrap();
-            let z = if v.is_array() { v } else { v["z"].clone() };
-            serde_json::from_value(z).unwrap()
+                serde_json::from_str(&std::fs::read_to_string(&f).unwrap()).unwrap();
+            if v.get("coordination").is_some() {
+                let g = gaitlab_fit::gait::Gait::from_json(&v.to_string(), &f).unwrap();
+                encode(&g.coordination, &g.fixed_point)
+            } else {
+                let z = if v.is_array() { v } else { v["z"].clone() };
+                serde_json::from_value(z).unwrap()
+            }
         }
         Err(_) => default_guess(),
     };
@@ -80,10 +94,16 @@ fn main() {
     .unwrap();
     eprintln!("status {:?} in {:?}", res.status, t.elapsed());
     for (k, n) in en[PERIODICITY_ROWS..].iter().enumerate() {
-        eprintln!("eq   {n:28} {:+.3e} λ {:+.3e}", res.value.eq[k], res.lambda_eq[k]);
+        eprintln!(
+            "eq   {n:28} {:+.3e} λ {:+.3e}",
+            res.value.eq[k], res.lambda_eq[k]
+        );
     }
     for (k, n) in inn.iter().enumerate() {
-        eprintln!("ineq {n:28} {:+.3e} λ {:+.3e}", res.value.ineq[k], res.lambda_ineq[k]);
+        eprintln!(
+            "ineq {n:28} {:+.3e} λ {:+.3e}",
+            res.value.ineq[k], res.lambda_ineq[k]
+        );
     }
     let z = nd.full_vector(&res.x).unwrap();
     let pt = p.point(&z).unwrap();
@@ -93,6 +113,9 @@ fn main() {
         "steps {:.3} / {:.3}",
         pt.run.steps[0].step_length_m, pt.run.steps[1].step_length_m
     );
+    for st in &pt.run.steps[..2] {
+        eprintln!("touchdown {:?}", st.touchdown());
+    }
     std::fs::write("/tmp/nested_z.json", serde_json::to_string(&z).unwrap()).unwrap();
     let (c, x) = decode(&z, p.gains);
     match gaitlab_fit::gait::solve_gait(
@@ -103,7 +126,10 @@ fn main() {
         &gaitlab_fit::poincare::NewtonOptions::default(),
     ) {
         Ok(g) => {
-            eprintln!("polished: rho {:.4} ev {:?}", g.spectral_radius, g.eigenvalues);
+            eprintln!(
+                "polished: rho {:.4} ev {:?}",
+                g.spectral_radius, g.eigenvalues
+            );
             std::fs::write("/tmp/nested_gait.json", g.to_json()).unwrap();
         }
         Err(e) => eprintln!("polish failed: {e}"),

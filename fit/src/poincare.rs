@@ -341,10 +341,10 @@ mod tests {
         let fp = fixed_point_parallel(&map, &[1.3, 1.5, 2.9], &opt).unwrap();
         // seeded with the Jacobian at the solution, Newton takes chord steps to the same point
         // (a wrong-sized seed is ignored)
-        let seeded = fixed_point_seeded(&map, &[1.05, 1.95, 3.05], fp.jacobian.clone(), &opt)
-            .unwrap();
-        let bad = fixed_point_seeded(&map, &[1.05, 1.95, 3.05], DMatrix::zeros(2, 2), &opt)
-            .unwrap();
+        let seeded =
+            fixed_point_seeded(&map, &[1.05, 1.95, 3.05], fp.jacobian.clone(), &opt).unwrap();
+        let bad =
+            fixed_point_seeded(&map, &[1.05, 1.95, 3.05], DMatrix::zeros(2, 2), &opt).unwrap();
         for k in 0..3 {
             assert!((seeded.x[k] - fp.x[k]).abs() < 1e-10 && (bad.x[k] - fp.x[k]).abs() < 1e-10);
         }

@@ -173,3 +173,49 @@ fn the_reduced_problem_evaluates_at_a_true_fixed_point_whatever_its_anchor() {
     }
     assert!((a.f - b.f).abs() < 1e-9 * a.f.abs());
 }
+
+/// The stable gait of docs/RESULTS.md (docs/results/stable_0633_gait.json), checked from the
+/// file alone: its fixed point re-evaluated with the physical contact checks on is periodic
+/// and its frozen controller's Poincaré map contracts. Every number asserted here is the one
+/// RESULTS.md reports.
+#[test]
+fn the_recorded_stable_gait_is_periodic_physical_and_stable() {
+    use gaitlab_fit::gait::{Gait, evaluate_frozen};
+    use gaitlab_fit::poincare::NewtonOptions;
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../docs/results/stable_0633_gait.json");
+    let g = Gait::load(&path).unwrap();
+    assert!(g.contact_checks && g.tolerance <= 1e-12);
+    let again = evaluate_frozen(
+        g.model,
+        g.coordination.clone(),
+        g.fixed_point,
+        g.run_options(),
+        &NewtonOptions::default(),
+    )
+    .unwrap();
+    assert!(
+        again.fixed_point_residual <= 1e-9,
+        "{}",
+        again.fixed_point_residual
+    );
+    // ρ = 0.90005 (a real eigenvalue); the FD Jacobian is good to ~1e-6
+    assert!(
+        (again.spectral_radius - 0.90005).abs() < 1e-4,
+        "{}",
+        again.spectral_radius
+    );
+    let m = &again.metrics;
+    assert!((m.speed_m_s - 0.6330).abs() < 5e-4, "{}", m.speed_m_s);
+    assert!(
+        (m.step_length_m - 0.4111).abs() < 5e-4,
+        "{}",
+        m.step_length_m
+    );
+    assert!(
+        (m.cadence_steps_min - 92.38).abs() < 0.05,
+        "{}",
+        m.cadence_steps_min
+    );
+    assert!(m.peak_torque.max() < 100.0, "{:?}", m.peak_torque);
+}

@@ -255,7 +255,10 @@ fn design_that_stops_infeasible_exits_2_lists_the_violations_and_writes_no_gait(
     // speed + step length (fixed by default) equalities (periodicity holds by construction in
     // the reduced-space design) + 20 inequalities
     assert_eq!(cons.len(), 22);
-    assert!(cons.iter().all(|c| !c["name"].as_str().unwrap().starts_with("periodicity")));
+    assert!(
+        cons.iter()
+            .all(|c| !c["name"].as_str().unwrap().starts_with("periodicity"))
+    );
     let worst = cons
         .iter()
         .map(|c| c["violation"].as_f64().unwrap())

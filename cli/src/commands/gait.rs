@@ -14,8 +14,8 @@ use gaitlab_fit::biped::{BipedParams, Dynamics};
 use gaitlab_fit::control::{Coordination, Gains};
 use gaitlab_fit::gait::Gait;
 use gaitlab_fit::gait::design::{
-    ACCEPT_VIOLATION, DesignError, DesignOutcome, DesignSettings, GaitDesign, design_constraint_names,
-    default_guess, design, encode, table2,
+    ACCEPT_VIOLATION, DesignError, DesignOutcome, DesignSettings, GaitDesign, default_guess,
+    design, design_constraint_names, encode, table2,
 };
 use gaitlab_fit::gait::metrics::GaitMetrics;
 use gaitlab_fit::optim::sqp::{IterationRecord, Start};
@@ -460,12 +460,10 @@ fn design_cmd(a: &DesignArgs) -> Result<Outcome, Failure> {
         }
         Err(e @ DesignError::Sqp(_)) => Err(Failure::Input(format!(
             "{e} (start: {}; a start must walk with the model, e.g. --from a gait of it)",
-            a.from
-                .as_ref()
-                .map_or("the default guess (fit/models/design_start_075.json)".to_string(), |p| format!(
-                    "--from {}",
-                    p.display()
-                ))
+            a.from.as_ref().map_or(
+                "the default guess (fit/models/design_start_075.json)".to_string(),
+                |p| format!("--from {}", p.display())
+            )
         ))),
     }
 }
@@ -818,7 +816,7 @@ mod tests {
         assert_eq!(p["jobs"], 2);
         let rows = p["constraints"].as_array().unwrap();
         assert_eq!(rows.len(), eq.len() + ineq.len());
-        assert_eq!(rows[0]["name"], "periodicity x");
+        assert_eq!(rows[0]["name"], "speed");
         assert_eq!(rows[0]["kind"], "equality");
         assert_eq!(rows[0]["violation"], 1e-9);
         assert_eq!(rows[eq.len()]["kind"], "inequality");

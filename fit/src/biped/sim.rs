@@ -204,6 +204,8 @@ pub struct StepRecord {
     pub touchdown_leading_leg_rd_m_s: f64,
     /// r̈ of the landing leg right after the impact [m/s²].
     pub touchdown_leading_leg_rdd_m_s2: f64,
+    /// Compression l0 − r of the landing leg right after the impact [m].
+    pub touchdown_leading_leg_compression_m: f64,
     /// Vertical GRF of the trailing leg right after the impact [N].
     pub touchdown_trailing_grf_y_n: f64,
 }
@@ -217,6 +219,7 @@ impl StepRecord {
             impulse_n_s: [self.touchdown_impulse_x_n_s, self.touchdown_impulse_y_n_s],
             leading_leg_rd_m_s: self.touchdown_leading_leg_rd_m_s,
             leading_leg_rdd_m_s2: self.touchdown_leading_leg_rdd_m_s2,
+            leading_leg_compression_m: self.touchdown_leading_leg_compression_m,
             trailing_grf_y_n: self.touchdown_trailing_grf_y_n,
         }
     }
@@ -236,16 +239,24 @@ pub struct Touchdown {
     pub leading_leg_rd_m_s: f64,
     /// r̈ of the landing leg right after the impact [m/s²]; < 0 means it starts to load.
     pub leading_leg_rdd_m_s2: f64,
+    /// Compression l0 − r of the landing leg right after the impact [m]: > 0 when a leg
+    /// landing with a bent knee starts its spring at the shorter hip–foot distance (the
+    /// thesis's map Γ), which then carries k·(l0 − r) at once.
+    pub leading_leg_compression_m: f64,
     /// Vertical GRF of the trailing leg right after the impact [N].
     pub trailing_grf_y_n: f64,
 }
 
 impl Touchdown {
-    /// Whether the landing leg starts to carry load: it compresses (ṙ < 0), or it is at rest
-    /// along its axis and accelerates into compression (r̈ ≤ 0).
+    /// Whether the landing leg starts to carry load: its spring starts compressed (a
+    /// bent-knee landing), it compresses (ṙ < 0), or it is at rest along its axis and
+    /// accelerates into compression (r̈ ≤ 0). A compressed leg that then extends back to l0
+    /// during the double stance is caught there, as flight.
     pub fn leg_loads(&self) -> bool {
         const RD_EPS: f64 = 1e-9;
-        self.leading_leg_rd_m_s < -RD_EPS
+        const COMPRESSION_EPS_M: f64 = 1e-9;
+        self.leading_leg_compression_m > COMPRESSION_EPS_M
+            || self.leading_leg_rd_m_s < -RD_EPS
             || (self.leading_leg_rd_m_s <= RD_EPS && self.leading_leg_rdd_m_s2 <= 0.0)
     }
 }
@@ -272,6 +283,7 @@ fn touchdown_record(
         impulse_n_s: impulse,
         leading_leg_rd_m_s: leading.map_or(0.0, |l| l.rd),
         leading_leg_rdd_m_s2: dom.leading_leg_acceleration(y),
+        leading_leg_compression_m: leading.map_or(0.0, |l| dom.dy.params.rest_length_m - l.r),
         trailing_grf_y_n: trailing[1],
     }
 }
@@ -834,6 +846,7 @@ impl<'a> Simulator<'a> {
                 touchdown_impulse_y_n_s: td_a.impulse_n_s[1],
                 touchdown_leading_leg_rd_m_s: td_a.leading_leg_rd_m_s,
                 touchdown_leading_leg_rdd_m_s2: td_a.leading_leg_rdd_m_s2,
+                touchdown_leading_leg_compression_m: td_a.leading_leg_compression_m,
                 touchdown_trailing_grf_y_n: td_a.trailing_grf_y_n,
             });
             effort_at_step_start = ul.y[2 * NQ + 1];
@@ -945,6 +958,7 @@ impl<'a> Simulator<'a> {
                 touchdown_impulse_y_n_s: td_u.impulse_n_s[1],
                 touchdown_leading_leg_rd_m_s: td_u.leading_leg_rd_m_s,
                 touchdown_leading_leg_rdd_m_s2: td_u.leading_leg_rdd_m_s2,
+                touchdown_leading_leg_compression_m: td_u.leading_leg_compression_m,
                 touchdown_trailing_grf_y_n: td_u.trailing_grf_y_n,
             });
             effort_at_step_start = al.y[2 * NQ + 1];
@@ -1054,6 +1068,28 @@ mod tests {
             Dynamics::new(BipedParams::default()),
             Controller::Coordination(Coordination::reference()),
         )
+    }
+
+    #[test]
+    fn a_landing_leg_loads_when_compressed_compressing_or_accelerating_into_compression() {
+        let at_rest = |rdd: f64, compression: f64| Touchdown {
+            leading_leg_rd_m_s: 0.0,
+            leading_leg_rdd_m_s2: rdd,
+            leading_leg_compression_m: compression,
+            ..Touchdown::default()
+        };
+        // straight leg at l0, at rest along its axis: only r̈ ≤ 0 loads it
+        assert!(at_rest(-1.0, 0.0).leg_loads());
+        assert!(!at_rest(1.0, 0.0).leg_loads());
+        // bent-knee landing 2.5 cm short of l0: the spring pushes at once, even while r̈ > 0
+        assert!(at_rest(1.0, 0.025).leg_loads());
+        // compressing (compliant touchdown)
+        let compliant = Touchdown {
+            leading_leg_rd_m_s: -0.3,
+            leading_leg_rdd_m_s2: 5.0,
+            ..Touchdown::default()
+        };
+        assert!(compliant.leg_loads());
     }
 
     fn groups(samples: &[Sample]) -> Vec<Vec<Sample>> {

@@ -4,8 +4,10 @@
 //!
 //! Decision vector z (17 numbers, [`Layout`]): the section state x = (x − z_U, y, ẋ, ẏ) on
 //! S_AL (4); AS hip α_2..α_5 (4) and knee α_2..α_4 (3; α_5 = 0 so the pattern ends with a
-//! straight knee), θ_f of AS (1); US hip α_2..α_5 (4), θ_f of US (1). Periodicity P(x) = x is
-//! an equality (NEC1). α_0, α_1 and θ_s are matched to the state at the start of each swing
+//! straight knee), θ_f of AS (1); US hip α_2..α_5 (4), θ_f of US (1). [`GaitDesign::point`]
+//! evaluates the whole vector, periodicity P(x) − x (NEC1) among its equalities; [`design`]
+//! solves in the reduced space of the patterns ([`super::nested`]), where x is the fixed point
+//! Newton finds for them, so NEC1 holds by construction. α_0, α_1 and θ_s are matched to the state at the start of each swing
 //! (`match_start`), so the output error is zero on the orbit and the knee follows its Bézier
 //! curve exactly: the convex-hull bound α_knee ≥ 0 is then exactly "no hyperextension".
 //!
@@ -21,6 +23,7 @@
 //! follow out of it. The final gait is re-evaluated with the checks on.
 
 use super::file::Gait;
+use super::nested::{NestedDesign, PERIODICITY_ROWS, patterns_of};
 use super::solve::{SolveError, cycle, cycle_cost, solve_gait};
 use crate::biped::sim::COMPLIANT_SLIP_BW_S;
 use crate::biped::{
@@ -33,7 +36,6 @@ use crate::optim::sqp::{
     solve,
 };
 use crate::poincare::{NewtonOptions, jacobian};
-use super::nested::{NestedDesign, PERIODICITY_ROWS, patterns_of};
 use serde::{Deserialize, Serialize};
 
 /// Kreisselmeier–Steinhauser aggregate: a smooth upper bound of max(v) within ln(n)/k of it.
@@ -118,6 +120,11 @@ pub struct DesignSettings {
     pub min_landing_rdd_m_s2: f64,
     /// After a compliant touchdown: how fast the landing leg must be compressing, −ṙ [m/s].
     pub min_landing_rd_m_s: f64,
+    /// Also accept a leg landing pre-compressed (bent knee, the thesis's map Γ) when its spring
+    /// starts with at least this force, BW. `None`: only the two criteria above (the first
+    /// design phase from the default guess converges with them; with this on it stalls 3 cm
+    /// short of the step length, docs/RESULTS.md). The stable gaits found so far land this way.
+    pub min_landing_force_bw: Option<f64>,
     /// Largest |u| of any joint [N m].
     pub max_torque_nm: f64,
     /// Largest assisted knee flexion [deg] and hip flexion (thigh ahead of vertical) [deg]:
@@ -140,6 +147,19 @@ pub struct DesignSettings {
     /// Run phase 2 (NEC2) when phase 1's gait is not stable enough; off, the design stops at
     /// the first feasible gait (continuation runs use this).
     pub impose_stability: bool,
+    /// What NEC2 bounds: the Gelfand bound (smooth, conservative for a non-normal Jacobian) or
+    /// the spectral radius itself (exact; kinks where two eigenvalues trade places).
+    pub stability_measure: StabilityMeasure,
+}
+
+/// The quantity NEC2 keeps below 1 − margin.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum StabilityMeasure {
+    /// ‖J⁶⁴‖_F^{1/64} ([`spectral_bound`]).
+    Gelfand,
+    /// max |λᵢ(J)|.
+    SpectralRadius,
 }
 
 impl Default for DesignSettings {
@@ -155,6 +175,7 @@ impl Default for DesignSettings {
             min_touchdown_speed_m_s: 0.05,
             min_landing_rdd_m_s2: 1.0,
             min_landing_rd_m_s: 0.02,
+            min_landing_force_bw: None,
             max_torque_nm: 100.0,
             max_knee_deg: 75.0,
             max_hip_deg: 40.0,
@@ -163,6 +184,7 @@ impl Default for DesignSettings {
             max_iterations: 150,
             phase1_stability_cap: None,
             impose_stability: true,
+            stability_measure: StabilityMeasure::Gelfand,
         }
     }
 }
@@ -358,7 +380,10 @@ impl GaitDesign {
                 };
                 let jac = jacobian(&mut map, &x, &nopt)
                     .map_err(|f| NotEvaluable(format!("spectral radius: {f}")))?;
-                spectral_bound(&jac)
+                match s.stability_measure {
+                    StabilityMeasure::Gelfand => spectral_bound(&jac),
+                    StabilityMeasure::SpectralRadius => crate::poincare::spectrum(&jac).1,
+                }
             }
             None => return Err(NotEvaluable("no swing patterns recorded".into())),
         };
@@ -461,11 +486,22 @@ impl GaitDesign {
         };
         // The landing leg must load: after a rigid impact it starts at rest along its axis
         // (r̈ is the measure), after a compliant one it must be compressing (ṙ).
+        // A leg landing with a bent knee starts compressed (thesis map Γ) and carries
+        // k·(l0 − r) at once: with `min_landing_force_bw` set it loads when that force is at
+        // least that, whatever r̈; the two ways are joined by a smooth max (KS, ≤ ln 2 / 50).
+        let k_leg = self.model.stiffness_n_m;
         let loads = |t: &crate::biped::Touchdown| {
-            if compliant {
+            let moving = if compliant {
                 (-t.leading_leg_rd_m_s - s.min_landing_rd_m_s) / 0.1
             } else {
                 (-t.leading_leg_rdd_m_s2 - s.min_landing_rdd_m_s2) / 10.0
+            };
+            match s.min_landing_force_bw {
+                None => moving,
+                Some(f) => {
+                    let compressed = (k_leg * t.leading_leg_compression_m / bw - f) * 10.0;
+                    ks_max([moving, compressed].into_iter(), 50.0)
+                }
             }
         };
         let ineq = vec![
@@ -679,10 +715,17 @@ fn solve_nested(
             x: res.x.clone(),
             ..Start::default()
         };
-        let mut r = solve(&nested, &restart, &sqp_settings(RESTORE_ITERATIONS), on_iteration)?;
+        let mut r = solve(
+            &nested,
+            &restart,
+            &sqp_settings(RESTORE_ITERATIONS),
+            on_iteration,
+        )?;
         if violation_inf(&r.value) < worst {
             // report the true cost at the restored point
-            r.value.f = nested.inner.point(&nested.full_vector(&r.x).map_err(not_evaluable)?)
+            r.value.f = nested
+                .inner
+                .point(&nested.full_vector(&r.x).map_err(not_evaluable)?)
                 .map(|p| p.value.f)
                 .unwrap_or(f);
             r.log = log.into_iter().chain(r.log).collect();

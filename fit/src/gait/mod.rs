@@ -3,6 +3,8 @@
 //! docs/outputs.md) and read back by `simulate --gait`, the scenarios, fitting and export.
 //!
 //! - [`design`]: the constrained design of a gait (thesis §2.3.3).
+//! - [`nested`]: the design in the reduced space of the patterns (Newton fixed point per
+//!   evaluation).
 //! - [`file`]: the [`Gait`] type, its JSON form and its loader with typed errors.
 //! - [`metrics`]: speed, cadence, step length, stance %, peak angles and torques of one cycle.
 //! - [`solve`]: patterns → fixed point → frozen, evaluated [`Gait`].

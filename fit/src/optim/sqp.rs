@@ -76,6 +76,11 @@ pub trait Problem: Sync {
     fn accept(&self, _x: &[f64]) {}
 }
 
+/// Line-search step below which an accepted step counts as a stall.
+const STALL_ALPHA: f64 = 1e-6;
+/// Stalled iterations in a row that end the solve as [`SqpStatus::LineSearchFailed`].
+const STALL_ITERATIONS: usize = 5;
+
 /// Settings, with defaults suited to simulation-based problems evaluated to ~1e-12.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
 pub struct SqpSettings {
@@ -482,6 +487,7 @@ pub fn solve<P: Problem>(
     let mut log = Vec::new();
     let (mut lambda_eq, mut lambda_ineq) = (vec![0.0; e.eq.len()], vec![0.0; e.ineq.len()]);
     let mut status = SqpStatus::MaxIterations;
+    let mut stalled = 0usize;
 
     for it in 0..s.max_iterations {
         // QP step; grow ρ while the multipliers sit at it, the elastic variables are used and a
@@ -607,6 +613,9 @@ pub fn solve<P: Problem>(
         };
         reset_since_accept = false;
         rec.alpha = alpha;
+        // Steps accepted at a vanishing α make no progress but cost a gradient each: after
+        // STALL_ITERATIONS of them in a row the line search has failed in all but name.
+        stalled = if alpha < STALL_ALPHA { stalled + 1 } else { 0 };
         on_iteration(&rec);
         log.push(rec);
 
@@ -649,6 +658,10 @@ pub fn solve<P: Problem>(
         x = x_new;
         e = e_new;
         g = g_new;
+        if stalled >= STALL_ITERATIONS {
+            status = SqpStatus::LineSearchFailed;
+            break;
+        }
     }
     Ok(SqpResult {
         status,
