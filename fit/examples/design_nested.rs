@@ -3,7 +3,7 @@ use gaitlab_fit::biped::BipedParams;
 use gaitlab_fit::control::Gains;
 use gaitlab_fit::gait::design::*;
 use gaitlab_fit::gait::nested::*;
-use gaitlab_fit::optim::sqp::{Problem, SqpSettings, Start, solve};
+use gaitlab_fit::optim::sqp::{Problem, Start, solve};
 
 fn main() {
     let mut settings = DesignSettings::default();
@@ -66,15 +66,7 @@ fn main() {
     for (n, v) in inn.iter().zip(&e.ineq) {
         eprintln!("ineq {n:28} {v:+.5}");
     }
-    let s = SqpSettings {
-        max_iterations: p.settings.max_iterations,
-        tol_kkt: 1e-6,
-        tol_feasibility: 1e-9,
-        fd_step: 1e-5,
-        max_step: 0.1,
-        rho_max: 1e3,
-        ..SqpSettings::default()
-    };
+    let s = sqp_settings(p.settings.max_iterations);
     let t = std::time::Instant::now();
     let res = solve(
         &nd,

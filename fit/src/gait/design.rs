@@ -639,7 +639,8 @@ pub fn reference_guess() -> Vec<f64> {
 /// by the same order).
 pub const ACCEPT_VIOLATION: f64 = 1e-6;
 
-fn sqp_settings(max_iterations: usize) -> SqpSettings {
+/// The SQP settings of every design solve.
+pub fn sqp_settings(max_iterations: usize) -> SqpSettings {
     SqpSettings {
         max_iterations,
         tol_kkt: 1e-6,
