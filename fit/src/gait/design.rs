@@ -32,8 +32,8 @@ use crate::biped::{
 use crate::control::{Controller, Coordination, Gains, SwingPattern};
 use crate::gait::freeze_run;
 use crate::optim::sqp::{
-    Evaluation, IterationRecord, NotEvaluable, Problem, SqpResult, SqpSettings, SqpStatus, Start,
-    solve,
+    Evaluation, IterationRecord, NotEvaluable, SqpResult, SqpSettings, SqpStatus, Start, solve,
+    violation_inf,
 };
 use crate::poincare::{NewtonOptions, jacobian};
 use serde::{Deserialize, Serialize};
@@ -544,15 +544,10 @@ impl GaitDesign {
     }
 }
 
-impl Problem for GaitDesign {
-    fn dim(&self) -> usize {
-        Layout::N
-    }
-    fn eval(&self, z: &[f64]) -> Result<Evaluation, NotEvaluable> {
-        self.point(z).map(|p| p.value)
-    }
-
-    fn bounds(&self) -> (Vec<f64>, Vec<f64>) {
+impl GaitDesign {
+    /// Bounds of the full design vector z ([`Layout`]); the reduced problem takes the
+    /// patterns' part.
+    pub fn bounds(&self) -> (Vec<f64>, Vec<f64>) {
         let mut lo = vec![f64::NEG_INFINITY; Layout::N];
         let mut hi = vec![f64::INFINITY; Layout::N];
         let l0 = self.model.rest_length_m;
@@ -744,13 +739,6 @@ fn solve_nested(
 const RESTORE_BELOW: f64 = 0.05;
 /// Iteration limit of a restoration solve.
 const RESTORE_ITERATIONS: usize = 30;
-
-fn violation_inf(e: &Evaluation) -> f64 {
-    e.eq.iter()
-        .map(|v| v.abs())
-        .chain(e.ineq.iter().map(|v| (-v).max(0.0)))
-        .fold(0.0, f64::max)
-}
 
 /// Run the design from `start` (a full design vector, [`Layout`]) in the reduced space of the
 /// patterns ([`super::nested`]), in two phases: (1) everything but NEC2; (2) if the gait found

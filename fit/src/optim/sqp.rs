@@ -192,7 +192,8 @@ fn violation_l1(e: &Evaluation) -> f64 {
     e.eq.iter().map(|c| c.abs()).sum::<f64>() + e.ineq.iter().map(|c| (-c).max(0.0)).sum::<f64>()
 }
 
-fn violation_inf(e: &Evaluation) -> f64 {
+/// Largest constraint violation (∞-norm): |c| of an equality, max(0, −c) of an inequality.
+pub fn violation_inf(e: &Evaluation) -> f64 {
     e.eq.iter()
         .map(|c| c.abs())
         .chain(e.ineq.iter().map(|c| (-c).max(0.0)))
