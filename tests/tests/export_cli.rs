@@ -55,7 +55,7 @@ fn export_writes_a_schema_valid_controller_that_reproduces_the_gait() {
     // the schema is not vacuous: a wrong version, a missing strategy, a wrong joint order and
     // an extra field are each rejected
     for bad in [
-        serde_json::json!({"format_version": 2}),
+        serde_json::json!({"format_version": 1}),
         serde_json::json!({"setpoint": null}),
         serde_json::json!({"joints": [v["joints"][1], v["joints"][0], v["joints"][2]]}),
         serde_json::json!({"colour": "red"}),

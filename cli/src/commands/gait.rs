@@ -60,7 +60,7 @@ pub struct DesignArgs {
     #[arg(long)]
     pub free_step_length: bool,
     /// Start from this gait.json (its patterns and fixed point) instead of the default guess
-    /// (the reference gait G3); its gains are kept.
+    /// (fit/models/design_start_075.json, a 0.75 m/s periodic gait); its gains are kept.
     #[arg(long)]
     pub from: Option<PathBuf>,
     /// SQP iteration limit (per design phase).

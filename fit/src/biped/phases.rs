@@ -95,6 +95,9 @@ pub struct BipedDomain<'a> {
     pub held: [f64; 3],
     /// Error of the last zero-order-hold sample (the held torque is then zero).
     pub held_error: Option<ControlError>,
+    /// Set-point controller: index of this swing's last set point along the nominal path
+    /// (advanced only at the hold samples, which are accepted states).
+    pub set_point: usize,
     /// Last closed-loop evaluation (state, result): the step end is evaluated by the FSAL
     /// derivative, the guards and the observer; this cache makes it one evaluation.
     pub cache: std::cell::Cell<Option<([f64; NX], Eval)>>,
@@ -171,7 +174,12 @@ impl BipedDomain<'_> {
         let (u, det, control_error) = if self.ctrl.zoh_period().is_some() {
             (self.held, 1.0, None)
         } else {
-            match self.ctrl.torque(&terms, &f, &q, &qd, self.swing.as_ref()) {
+            // not a zero-order-hold controller, so no set-point index to keep
+            let mut unused = 0;
+            match self
+                .ctrl
+                .torque(&terms, &f, &q, &qd, self.swing.as_ref(), &mut unused)
+            {
                 Ok((u, det)) => (u, det, None),
                 Err(e) => {
                     let det = match e {
@@ -381,7 +389,14 @@ impl Domain<NX> for BipedDomain<'_> {
             let (q, qd) = split(y);
             let terms = self.dy.terms(self.mode, &self.toes, &q, &qd);
             let r = match terms.factor() {
-                Some(f) => self.ctrl.torque(&terms, &f, &q, &qd, self.swing.as_ref()),
+                Some(f) => self.ctrl.torque(
+                    &terms,
+                    &f,
+                    &q,
+                    &qd,
+                    self.swing.as_ref(),
+                    &mut self.set_point,
+                ),
                 None => Err(ControlError::SingularInertia),
             };
             (self.held, self.held_error) = match r {
@@ -415,6 +430,7 @@ mod tests {
             trailing_unassisted: trailing_u,
             held: [0.0; 3],
             held_error: None,
+            set_point: 0,
             cache: Default::default(),
             contact_checks: true,
         }

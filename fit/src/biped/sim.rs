@@ -577,6 +577,7 @@ impl<'a> Simulator<'a> {
             trailing_unassisted,
             held: [0.0; 3],
             held_error: None,
+            set_point: 0,
             cache: Default::default(),
             contact_checks: self.opts.contact_checks,
         }
@@ -623,7 +624,7 @@ impl<'a> Simulator<'a> {
                 HybridError::SampleFailed { t }
                 | HybridError::Grazing { t, .. }
                 | HybridError::Simultaneous { t, .. } => t,
-                HybridError::Integration(_) => t0,
+                HybridError::Integration(ref e) => e.time(),
             };
             fail(kind_of_hybrid(e, dom.held_error), t)
         })?;
@@ -757,6 +758,7 @@ impl<'a> Simulator<'a> {
                 trailing_unassisted: true,
                 held: [0.0; 3],
                 held_error: None,
+                set_point: 0,
                 cache: Default::default(),
                 contact_checks: self.opts.contact_checks,
             };
@@ -882,6 +884,7 @@ impl<'a> Simulator<'a> {
                 trailing_unassisted: false,
                 held: [0.0; 3],
                 held_error: None,
+                set_point: 0,
                 cache: Default::default(),
                 contact_checks: self.opts.contact_checks,
             };
@@ -1197,6 +1200,7 @@ mod tests {
                 trailing_unassisted: trailing_u,
                 held: [0.0; 3],
                 held_error: None,
+                set_point: 0,
                 cache: Default::default(),
                 contact_checks: true,
             };
@@ -1439,6 +1443,7 @@ mod tests {
             trailing_unassisted: true,
             held: [0.0; 3],
             held_error: None,
+            set_point: 0,
             cache: Default::default(),
             contact_checks: true,
         };

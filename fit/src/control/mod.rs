@@ -1,6 +1,6 @@
 //! Swing-leg controllers (thesis §2.3 and §2.4.1): the interlimb-coordination controller
 //! (virtual constraints y = q_c − h_d(θ) with Bézier h_d, input–output linearisation and the
-//! PD law of eqs. 49–51), the set-point controller (nearest point of a discretised nominal
+//! PD law of eqs. 49–51), the set-point controller (a set point along a discretised nominal
 //! trajectory, eqs. 56–62, held at a fixed rate) and the passive controller (zero torque).
 //!
 //! Controlled coordinates and phase variable, as in eqs. 44–45 (docs/MODEL.md):
@@ -304,22 +304,47 @@ pub struct NominalSwing {
 }
 
 impl NominalSwing {
-    /// Index of the point nearest to q_c (eq. 59).
-    pub fn nearest(&self, qc: &[f64; 2], n: usize) -> Option<usize> {
-        let mut best = None;
-        let mut bd = f64::INFINITY;
-        for (k, p) in self.q.iter().enumerate() {
-            let d: f64 = (0..n).map(|i| (qc[i] - p[i]) * (qc[i] - p[i])).sum();
-            if d < bd {
-                bd = d;
-                best = Some(k);
-            }
+    /// The set point S_d* (eq. 59) for (q_c, q̇_c): from `from` (this swing's last set point,
+    /// 0 at its start), walk forward along the path while the distance
+    /// |q_c − Q_d|² + τ²|q̇_c − V_d|² falls, and stop at the first point where it no longer
+    /// does. τ = ε·Kd/Kp, the time constant of the PD law's own error
+    /// (v = −(Kp/ε²)(y + τẏ)). Why not the thesis's closest point in q_c over the whole path:
+    /// a swing whose joint moves one way and then back passes positions twice, and the
+    /// whole-path search then jumps between the two branches or sticks at the turning point.
+    /// The unassisted hip of the recorded stable gait dips, rises 3 mrad and then swings
+    /// forward: with the whole-path search in q_c it was held at that turning point ± 3 mrad
+    /// through the whole 0.65 s swing (then a friction failure); with a forward-only search
+    /// in q_c it jumped past the rise at once (the branches are 3 mrad apart, the velocities
+    /// 0.1 rad/s) and swung 80 ms early. Walking along the path from the last set point in
+    /// (q_c, q̇_c) follows each branch in turn: from the nominal state the first unassisted
+    /// swing then stays within 0.011 rad of the recorded one (docs/scenarios.md).
+    pub fn track(
+        &self,
+        qc: &[f64; 2],
+        qcd: &[f64; 2],
+        n: usize,
+        tau_s: f64,
+        from: usize,
+    ) -> Option<usize> {
+        let d = |k: usize| -> f64 {
+            let (p, v) = (&self.q[k], &self.v[k]);
+            (0..n)
+                .map(|i| (qc[i] - p[i]).powi(2) + (tau_s * (qcd[i] - v[i])).powi(2))
+                .sum()
+        };
+        if from >= self.q.len() {
+            return None;
         }
-        best
+        let mut k = from;
+        while k + 1 < self.q.len() && d(k + 1) < d(k) {
+            k += 1;
+        }
+        Some(k)
     }
 }
 
-/// Set-point controller: nearest nominal point, PD with the same gains, held at `rate_hz`.
+/// Set-point controller: the set point along the nominal path (`NominalSwing::track`), PD with
+/// the same gains, held at `rate_hz`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct SetPoint {
@@ -341,8 +366,8 @@ impl SetPoint {
     /// The set-point controller of a nominal gait (thesis eqs. 56–58): its recorded samples of
     /// the assisted swing (AS: hip q3, knee q4) and the unassisted swing (US: hip φ_U − φ_A),
     /// with velocities from the recorded rates and accelerations by central differences.
-    /// Record the nominal run finely (e.g. `sample_period_s = 0.001`): the controller tracks the
-    /// nearest of these points.
+    /// Record the nominal run finely (e.g. `sample_period_s = 0.001`): the controller's set
+    /// point is one of these points ([`NominalSwing::track`]).
     pub fn from_nominal(samples: &[crate::biped::Sample], gains: Gains, rate_hz: f64) -> SetPoint {
         use crate::biped::PhaseName;
         let mk = |phase: PhaseName, assisted: bool| {
@@ -437,6 +462,9 @@ impl Controller {
     }
 
     /// Joint torques (u1, u2, u3) and det(L_gL_f h) (1 where no output is enforced).
+    /// `set_point` is the set-point controller's index along the nominal swing: the last one
+    /// of this swing on entry (0 at its start), the one used on return; the other
+    /// controllers leave it alone.
     pub fn torque(
         &self,
         t: &Terms,
@@ -444,6 +472,7 @@ impl Controller {
         q: &[f64; NQ],
         qd: &[f64; NQ],
         swing: Option<&ActiveSwing>,
+        set_point: &mut usize,
     ) -> Result<([f64; 3], f64), ControlError> {
         let Some(sc) = SwingCoordinates::of(t, q, qd) else {
             return Ok(([0.0; 3], 1.0));
@@ -470,10 +499,12 @@ impl Controller {
                 } else {
                     &s.unassisted
                 };
-                let k = nominal
-                    .nearest(&sc.qc, sc.n)
-                    .ok_or(ControlError::BadPattern("empty nominal trajectory"))?;
                 let g = s.gains;
+                let tau_s = g.epsilon * g.kd / g.kp;
+                let k = nominal
+                    .track(&sc.qc, &sc.qcd, sc.n, tau_s, *set_point)
+                    .ok_or(ControlError::BadPattern("empty nominal trajectory"))?;
+                *set_point = k;
                 let mut o = Output {
                     jac: sc.jqc,
                     bias: sc.qc_bias,
@@ -525,4 +556,51 @@ impl Coordination {
 
     /// Section state (x − z_U, y, ẋ, ẏ) of G3's fixed point on S_AL in the prototype.
     pub const REFERENCE_SECTION: [f64; 4] = [-0.1968, 0.9666, 1.1589, -0.1472];
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// q(t) = sin(2πt), t ∈ [0, 1] at 1 ms: the joint rises to 1 at t = 0.25 and comes back.
+    fn turning_path() -> NominalSwing {
+        let mut n = NominalSwing::default();
+        for k in 0..=1000 {
+            let t = k as f64 * 1e-3;
+            let w = 2.0 * std::f64::consts::PI;
+            n.q.push([(w * t).sin(), 0.0]);
+            n.v.push([w * (w * t).cos(), 0.0]);
+            n.a.push([-w * w * (w * t).sin(), 0.0]);
+        }
+        n
+    }
+
+    #[test]
+    fn the_set_point_walks_the_path_point_by_point() {
+        // fed the path's own states in order, the set point is each point in turn, across
+        // both turning points (t = 0.25 and 0.75)
+        let n = turning_path();
+        let mut k = 0;
+        for j in 0..n.q.len() {
+            k = n.track(&n.q[j], &n.v[j], 1, 0.2, k).unwrap();
+            assert_eq!(k, j);
+        }
+    }
+
+    #[test]
+    fn the_set_point_keeps_to_its_branch_of_a_path_that_turns_back() {
+        // q = sin(2π·0.2) on the way up (t = 0.2) is also q on the way down (t = 0.3): the
+        // position alone cannot tell them apart, the velocity (±2π cos(0.4π)) can
+        let n = turning_path();
+        let up = 200;
+        let down = 300;
+        assert!((n.q[up][0] - n.q[down][0]).abs() < 1e-12);
+        let from_start = n.track(&n.q[up], &n.v[up], 1, 0.2, 0).unwrap();
+        assert_eq!(from_start, up);
+        let from_past = n.track(&n.q[down], &n.v[down], 1, 0.2, 250).unwrap();
+        assert_eq!(from_past, down);
+        // a point already passed is not gone back to
+        assert_eq!(n.track(&n.q[up], &n.v[up], 1, 0.2, 400).unwrap(), 400);
+        assert_eq!(n.track(&n.q[0], &n.v[0], 1, 0.2, n.q.len()), None);
+    }
 }

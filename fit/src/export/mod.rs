@@ -1,7 +1,7 @@
 //! Controller export: what a gait-training robot's controller needs to run a gait with either
 //! strategy of the thesis — the interlimb-coordination controller (§2.3: Bézier virtual
 //! constraints in a normalised phase, PD law of eq. 51) and the set-point controller (§2.4.1:
-//! nearest point of a discretised nominal trajectory) — as one versioned JSON value
+//! set point along a discretised nominal trajectory) — as one versioned JSON value
 //! (controller.json, schema docs/controller.schema.json, documented in
 //! docs/controller-export.md), and back.
 //!
@@ -21,7 +21,7 @@ use std::fmt::Write as _;
 use std::path::Path;
 
 /// Version of the controller.json layout; bumped on any incompatible change.
-pub const CONTROLLER_FORMAT_VERSION: u32 = 1;
+pub const CONTROLLER_FORMAT_VERSION: u32 = 2;
 
 /// Value of the `schema` field: names the layout.
 pub const CONTROLLER_SCHEMA: &str = "gaitlab.controller";
@@ -297,9 +297,11 @@ from the upward vertical at its distal end, positive when its proximal end is ah
 In the assisted swing phi_assisted is the two-link leg (thigh, shank); in stance it is the leg line.";
 const COORDINATION_LAW: &str = "Virtual constraints y = q_c - h_d(s(theta)), enforced by input-output \
 linearisation with v = -(Kd/epsilon) dy/dt - (Kp/epsilon^2) y (thesis eqs. 46-51); in double stance no torque.";
-const SETPOINT_LAW: &str = "Nearest nominal point k = argmin_k |q_c - Q_d[k]| (Euclidean, rad) of the current \
-swing's table; v = A_d[k] - (Kd/epsilon)(dq_c/dt - V_d[k]) - (Kp/epsilon^2)(q_c - Q_d[k]) through the same \
-input-output linearisation, the torque held constant for 1/rate_hz (thesis eqs. 56-62); in double stance no torque.";
+const SETPOINT_LAW: &str = "Set point k along the current swing's table: from the last one of this swing \
+(0 at its start) step forward while the distance |q_c - Q_d[k]|^2 + tau^2 |dq_c/dt - V_d[k]|^2 falls, \
+tau = epsilon*Kd/Kp [s], the step taken only at the hold instants; v = A_d[k] - (Kd/epsilon)(dq_c/dt - V_d[k]) \
+- (Kp/epsilon^2)(q_c - Q_d[k]) through the same input-output linearisation, the torque held constant for \
+1/rate_hz (thesis eqs. 56-62, set point along the path in position and velocity); in double stance no torque.";
 
 /// The nominal cycle: the coordination gait run from its fixed point for two steps, sampled
 /// every [`NOMINAL_SAMPLE_PERIOD_S`] (exactly the run [`Gait::setpoint_controller`] records).

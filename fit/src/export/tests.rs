@@ -134,7 +134,7 @@ fn a_bad_controller_file_names_the_field() {
         let err = from_json(&w.to_string(), "c.json").unwrap_err().to_string();
         assert!(err.contains("c.json") && err.contains(want), "{err}");
     };
-    check(&|w| w["format_version"] = 2.into(), "format_version");
+    check(&|w| w["format_version"] = 1.into(), "format_version");
     check(&|w| w["schema"] = "x".into(), "schema");
     check(
         &|w| w["coordination"]["swings"][1]["coefficients_rad"] = serde_json::json!([[0.1, 0.2]]),

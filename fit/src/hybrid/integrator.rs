@@ -155,6 +155,17 @@ pub enum IntegrationError {
     },
 }
 
+impl IntegrationError {
+    /// The time the integration reached.
+    pub fn time(&self) -> f64 {
+        match *self {
+            IntegrationError::StepSizeUnderflow { t }
+            | IntegrationError::NonFinite { t }
+            | IntegrationError::TooManySteps { t } => t,
+        }
+    }
+}
+
 /// Adaptive Dormand–Prince 5(4). Holds only the step-size memory between calls.
 #[derive(Debug, Clone, Copy)]
 pub struct Dopri5 {
