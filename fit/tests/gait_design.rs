@@ -219,3 +219,38 @@ fn the_recorded_stable_gait_is_periodic_physical_and_stable() {
     );
     assert!(m.peak_torque.max() < 100.0, "{:?}", m.peak_torque);
 }
+
+/// `touchdown_phase_s` is the swing pattern's phase at touchdown: on a frozen gait's own cycle
+/// the outputs are identically zero (y = ẏ = 0 at each swing start, exact input–output
+/// linearisation), so the assisted knee row at that phase must give the knee angle the step
+/// records at touchdown, which is measured from the state alone. The recorded stable gait
+/// lands well before the thesis's s = 1 (RESULTS.md).
+#[test]
+fn the_touchdown_phase_places_the_landing_on_the_pattern() {
+    use gaitlab_fit::biped::{Dynamics, RunOptions, Simulator};
+    use gaitlab_fit::control::bezier::Bezier;
+    use gaitlab_fit::gait::Gait;
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../docs/results/stable_0633_gait.json");
+    let g = Gait::load(&path).unwrap();
+    let dy = Dynamics::new(g.model);
+    let opts = RunOptions {
+        steps: 2,
+        ..g.run_options()
+    };
+    let r = Simulator::new(&dy, &g.coordination_controller(), opts).run(&g.fixed_point);
+    assert!(r.failure.is_none());
+    let s_a = r.steps[0].touchdown_phase_s.unwrap();
+    let s_u = r.steps[1].touchdown_phase_s.unwrap();
+    let knee = Bezier::new(&g.coordination.assisted.coefficients[1]).unwrap();
+    let knee_at_td_deg = knee.eval(s_a).0.to_degrees();
+    assert!(
+        (knee_at_td_deg - r.steps[0].touchdown_knee_deg).abs() < 1e-6,
+        "pattern {knee_at_td_deg} vs state {}",
+        r.steps[0].touchdown_knee_deg
+    );
+    assert!(
+        (0.85..0.87).contains(&s_a) && (0.65..0.67).contains(&s_u),
+        "{s_a} {s_u}"
+    );
+}

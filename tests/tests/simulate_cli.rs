@@ -130,3 +130,28 @@ fn parquet_and_bad_arguments() {
     assert_eq!(o.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&o.stderr).contains("/nonexistent/gait.json"));
 }
+
+#[test]
+fn every_sample_and_step_column_is_documented() {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+    let doc = std::fs::read_to_string(root.join("docs/outputs.md")).unwrap();
+    let start = doc
+        .find("## `gaitlab simulate")
+        .expect("a simulate section");
+    let end = doc[start + 3..]
+        .find("\n## ")
+        .map_or(doc.len(), |e| start + 3 + e);
+    let section = &doc[start..end];
+    let d = tempfile::tempdir().unwrap();
+    let out = d.path().join("run.csv");
+    let o = gaitlab(&["simulate", "--steps", "2", "--out", out.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let (samples, _) = csv_rows(&out);
+    let (steps, _) = csv_rows(&d.path().join("run_steps.csv"));
+    for c in samples.iter().chain(&steps) {
+        assert!(
+            section.contains(&format!("`{c}`")),
+            "column {c} is not in docs/outputs.md's simulate section"
+        );
+    }
+}

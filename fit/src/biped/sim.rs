@@ -208,6 +208,10 @@ pub struct StepRecord {
     pub touchdown_leading_leg_compression_m: f64,
     /// Vertical GRF of the trailing leg right after the impact [N].
     pub touchdown_trailing_grf_y_n: f64,
+    /// Normalised phase s = (θ − θ_s)/(θ_f − θ_s) of the swing's pattern at touchdown (the
+    /// thesis's s = 1 at the end of single support, eq. 53); none without a coordination
+    /// pattern.
+    pub touchdown_phase_s: Option<f64>,
 }
 
 impl StepRecord {
@@ -330,7 +334,7 @@ pub enum FailureKind {
 
 /// A typed failure with where it happened.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, thiserror::Error)]
-#[error("{kind:?} in {phase:?} of step {step} at t = {t_s} s")]
+#[error("{}", self.describe())]
 pub struct Failure {
     /// What.
     pub kind: FailureKind,
@@ -340,6 +344,28 @@ pub struct Failure {
     pub t_s: f64,
     /// Phase.
     pub phase: PhaseName,
+}
+
+impl Failure {
+    /// One line: kind (with the leg where it matters), phase, step (0-based) and time, e.g.
+    /// "Flight (assisted leg) in US of step 3 at t = 1.6463 s".
+    pub fn describe(&self) -> String {
+        let leg = |unassisted: bool| if unassisted { "unassisted" } else { "assisted" };
+        let kind = match self.kind {
+            FailureKind::NegativeNormalGrf { unassisted } => {
+                format!("NegativeNormalGrf ({} leg)", leg(unassisted))
+            }
+            FailureKind::FrictionViolated { unassisted } => {
+                format!("FrictionViolated ({} leg)", leg(unassisted))
+            }
+            FailureKind::Flight { unassisted } => format!("Flight ({} leg)", leg(unassisted)),
+            k => format!("{k:?}"),
+        };
+        format!(
+            "{kind} in {:?} of step {} at t = {:.4} s",
+            self.phase, self.step, self.t_s
+        )
+    }
 }
 
 /// Everything a run produced.
@@ -775,6 +801,11 @@ impl<'a> Simulator<'a> {
             )?;
             let (q1, qd1) = split(&ai.y);
             extra = [ai.y[2 * NQ], ai.y[2 * NQ + 1]];
+            // θ = φ_U, the unassisted stance leg's angle atan2(x − z_U, y)
+            let phase_a = dom
+                .swing
+                .as_ref()
+                .map(|sw| sw.phase((q1[0] - toes.unassisted).atan2(q1[1])));
             let (foot, foot_jac) = self.dy.assisted_foot(&q1);
             if foot[0] <= q1[0] {
                 return Err(fail_at(FailureKind::ToeScuff, ai.t, PhaseName::AS));
@@ -850,6 +881,7 @@ impl<'a> Simulator<'a> {
                 touchdown_leading_leg_rdd_m_s2: td_a.leading_leg_rdd_m_s2,
                 touchdown_leading_leg_compression_m: td_a.leading_leg_compression_m,
                 touchdown_trailing_grf_y_n: td_a.trailing_grf_y_n,
+                touchdown_phase_s: phase_a,
             });
             effort_at_step_start = ul.y[2 * NQ + 1];
             t = ul.t;
@@ -901,6 +933,11 @@ impl<'a> Simulator<'a> {
             )?;
             let (q3, qd3) = split(&ui.y);
             extra = [ui.y[2 * NQ], ui.y[2 * NQ + 1]];
+            // θ = φ_A, the assisted stance leg's angle
+            let phase_u = dom
+                .swing
+                .as_ref()
+                .map(|sw| sw.phase((q3[0] - toes.assisted).atan2(q3[1])));
             let (foot, foot_jac) = self.dy.unassisted_foot(&q3);
             let imp = self.dy.unassisted_impact(&toes, &q3, &qd3).ok_or(fail_at(
                 FailureKind::SingularImpact,
@@ -963,6 +1000,7 @@ impl<'a> Simulator<'a> {
                 touchdown_leading_leg_rdd_m_s2: td_u.leading_leg_rdd_m_s2,
                 touchdown_leading_leg_compression_m: td_u.leading_leg_compression_m,
                 touchdown_trailing_grf_y_n: td_u.trailing_grf_y_n,
+                touchdown_phase_s: phase_u,
             });
             effort_at_step_start = al.y[2 * NQ + 1];
             out.sections

@@ -15,7 +15,7 @@
 pub mod speed;
 pub mod stabilization;
 
-use crate::biped::{BipedParams, Failure, FailureKind, PhaseName, RunResult};
+use crate::biped::{BipedParams, RunResult};
 use crate::control::Controller;
 use crate::gait::Gait;
 use serde::{Deserialize, Serialize};
@@ -255,32 +255,6 @@ pub fn run_peaks(r: &RunResult) -> Option<RunPeaks> {
         .max(p.knee_assisted_nm)
         .max(p.hip_unassisted_nm);
     Some(p)
-}
-
-/// A run's failure as one line: kind, phase, step (0-based) and time.
-pub fn failure_text(f: &Failure) -> String {
-    let phase = match f.phase {
-        PhaseName::AS => "AS",
-        PhaseName::DS1 => "DS1",
-        PhaseName::US => "US",
-        PhaseName::DS2 => "DS2",
-    };
-    let kind = match f.kind {
-        FailureKind::NegativeNormalGrf { unassisted } => format!(
-            "NegativeNormalGrf ({} leg)",
-            if unassisted { "unassisted" } else { "assisted" }
-        ),
-        FailureKind::FrictionViolated { unassisted } => format!(
-            "FrictionViolated ({} leg)",
-            if unassisted { "unassisted" } else { "assisted" }
-        ),
-        FailureKind::Flight { unassisted } => format!(
-            "Flight ({} leg)",
-            if unassisted { "unassisted" } else { "assisted" }
-        ),
-        k => format!("{k:?}"),
-    };
-    format!("{kind} in {phase} of step {} at t = {:.4} s", f.step, f.t_s)
 }
 
 /// What a scenario output records about the gait it ran on.

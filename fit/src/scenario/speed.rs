@@ -12,7 +12,7 @@
 
 use super::{
     ControllerKind, GaitInfo, LinearFit, SETPOINT_RATE_HZ, SPEED_TOLERANCE, ScenarioError,
-    controllers, failure_text, linear_fit,
+    controllers, linear_fit,
 };
 use crate::biped::{Dynamics, RunOptions, RunResult, Simulator, StepRecord};
 use crate::control::Controller;
@@ -231,7 +231,7 @@ pub fn summarize_run(
         controller: kind,
         impulse_bw_s,
         survived,
-        failure: r.failure.as_ref().map(failure_text),
+        failure: r.failure.as_ref().map(|f| f.to_string()),
         steps_completed: n,
         final_speed_m_s: all.map(|a| a.speed_m_s),
         delta_speed_m_s: all.map(|a| a.speed_m_s - nominal_speed_m_s),

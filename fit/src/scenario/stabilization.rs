@@ -7,7 +7,7 @@
 
 use super::{
     ControllerKind, GaitInfo, GridAxis, RunPeaks, SETPOINT_RATE_HZ, STABILIZATION_TOLERANCE,
-    ScenarioError, ValueRange, controllers, failure_text, range_containing_zero, run_peaks,
+    ScenarioError, ValueRange, controllers, range_containing_zero, run_peaks,
 };
 use crate::biped::{Dynamics, RunOptions, Simulator};
 use crate::control::Controller;
@@ -152,7 +152,7 @@ pub fn run_point(
         peak_torque_nm: peak,
         peak_torque_by_joint_nm: peaks,
         steps_completed: r.steps.len(),
-        failure: r.failure.as_ref().map(failure_text),
+        failure: r.failure.as_ref().map(|f| f.to_string()),
     }
 }
 
