@@ -14,7 +14,6 @@ mod report;
 mod tables;
 
 use clap::{Parser, Subcommand};
-use std::path::PathBuf;
 use std::process::ExitCode;
 
 #[derive(Parser)]
@@ -54,16 +53,20 @@ enum Command {
     Fit(commands::NotBuiltArgs),
     /// Export fitted controller parameters for a gait-training robot.
     Export(commands::export::ExportArgs),
-    /// Regenerate the bundled synthetic sample sessions (byte-identical to the committed ones).
-    SampleData {
-        /// Folder to write the sessions into (created; must not be an input folder).
-        #[arg(long)]
-        out: PathBuf,
-    },
+    /// Regenerate the bundled synthetic sample sessions (byte-identical to the committed ones),
+    /// or synthesise a session from the walking model (`--from-gait`).
+    SampleData(commands::sample_data::SampleDataArgs),
 }
 
 fn main() -> ExitCode {
-    let cli = Cli::parse();
+    // clap's own exit code for a usage error is 2, which here means "some sessions failed"
+    let cli = match Cli::try_parse() {
+        Ok(c) => c,
+        Err(e) => {
+            let _ = e.print();
+            return ExitCode::from(if e.use_stderr() { 1 } else { 0 });
+        }
+    };
     let name = |c: &Command| match c {
         Command::Process(_) => "process",
         Command::Inspect(_) => "inspect",
@@ -75,7 +78,7 @@ fn main() -> ExitCode {
         Command::Fit(_) => "fit",
         Command::Export(_) => "export",
         Command::Run(_) => "run",
-        Command::SampleData { .. } => "sample-data",
+        Command::SampleData(_) => "sample-data",
     };
     let command_name = name(&cli.command);
     let outcome = match cli.command {
@@ -88,7 +91,7 @@ fn main() -> ExitCode {
         Command::Gait(args) => commands::gait::run(&args),
         Command::Scenario(args) => commands::scenario::run(&args),
         Command::Export(args) => commands::export::run(&args),
-        Command::SampleData { out } => commands::sample_data::run(&out),
+        Command::SampleData(args) => commands::sample_data::run(&args),
         _ => Err(commands::Failure::NotBuilt(command_name)),
     };
     match outcome {

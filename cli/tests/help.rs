@@ -60,7 +60,7 @@ fn usage_errors_exit_nonzero() {
         .arg("frobnicate")
         .output()
         .unwrap();
-    assert_eq!(out.status.code(), Some(2), "clap's usage-error code");
+    assert_eq!(out.status.code(), Some(1), "a usage error");
     let out = Command::new(env!("CARGO_BIN_EXE_gaitlab"))
         .args(["run"])
         .output()

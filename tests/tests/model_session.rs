@@ -1,0 +1,254 @@
+//! The subject-fit issue's round trip, first half: a session synthesised from the walking model
+//! (fit/src/subject/synth.rs, docs/sample-data.md "Model sessions") goes through
+//! `gaitlab process`, and the analysis must find the gait the simulator walked.
+
+use gaitlab_e2e::{gaitlab, repo_root};
+use gaitlab_fit::biped::{Dynamics, RunOptions, Simulator};
+use gaitlab_fit::gait::Gait;
+use gaitlab_fit::subject::synth::ModelTruth;
+use gaitlab_ingest::trial::Side;
+
+/// Percentage of the cycle each leg carries at least `threshold_n` in the simulator's own
+/// (unfiltered) ground reaction: stance as the lab's force threshold defines it.
+fn threshold_stance_pct(g: &Gait, threshold_n: f64) -> (f64, f64) {
+    let dy = Dynamics::new(g.model);
+    let dt = 1e-5;
+    let opts = RunOptions {
+        steps: 2,
+        sample_period_s: dt,
+        ..g.run_options()
+    };
+    let r = Simulator::new(&dy, &g.coordination_controller(), opts).run(&g.fixed_point);
+    let (mut a, mut u, mut n) = (0usize, 0usize, 0usize);
+    for s in &r.samples {
+        let k = (s.t_s / dt).round();
+        if (s.t_s - k * dt).abs() > 1e-9 || s.t_s >= g.metrics.cycle_time_s {
+            continue;
+        }
+        n += 1;
+        a += usize::from(s.grf_assisted_y_n >= threshold_n);
+        u += usize::from(s.grf_unassisted_y_n >= threshold_n);
+    }
+    (100.0 * a as f64 / n as f64, 100.0 * u as f64 / n as f64)
+}
+
+#[test]
+fn process_finds_the_gait_the_model_walked() {
+    let gait_path = repo_root().join("docs/results/stable_0633_gait.json");
+    let gait = Gait::load(&gait_path).unwrap();
+    let d = tempfile::tempdir().unwrap();
+    let o = gaitlab(&[
+        "sample-data",
+        "--from-gait",
+        gait_path.to_str().unwrap(),
+        "--out",
+        d.path().to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let dir = d.path().join("M01");
+    // the session carries the gait it was made from, unchanged
+    assert_eq!(Gait::load(&dir.join("gait.json")).unwrap(), gait);
+    let truth: ModelTruth =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("model_truth.json")).unwrap())
+            .unwrap();
+    assert_eq!(truth.assisted_side, Side::Left);
+    assert!(truth.section_drift < 1e-9, "{}", truth.section_drift);
+    let out = d.path().join("out");
+    let o = gaitlab(&[
+        "process",
+        dir.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let s: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(out.join("M01").join("summary.json")).unwrap(),
+    )
+    .unwrap();
+    let t = &s["trials"][0];
+    let side = |k: &str, sd: &str| t[k][sd].as_f64().unwrap();
+    let rel = |a: f64, b: f64| (a - b).abs() / b.abs();
+
+    // every stride of both sides is used (10 left, 9 right in 14 s)
+    assert_eq!(t["strides_rejected"]["left"], 0);
+    assert_eq!(t["strides_rejected"]["right"], 0);
+    assert!(t["strides_used"]["right"].as_u64().unwrap() >= 9);
+
+    // The round-trip tolerances are 2 % on speed, cadence and step length; measured:
+    // −0.36 % (the hip's apparent drift over a trial of 10.8 cycles), 7e-6 and +0.5 % (heel
+    // markers at 100 Hz, interpolated at a heel strike where the landing foot stops).
+    let speed = t["speed_m_s"].as_f64().unwrap();
+    assert!(
+        rel(speed, truth.speed_m_s) < 0.01,
+        "speed {speed} vs {}",
+        truth.speed_m_s
+    );
+    for sd in ["left", "right"] {
+        let c = side("cadence_steps_min", sd);
+        assert!(rel(c, truth.cadence_steps_min) < 1e-4, "{sd} cadence {c}");
+    }
+    let (sl_a, sl_u) = (
+        side("step_length_m", "left"),
+        side("step_length_m", "right"),
+    );
+    assert!(
+        rel(sl_a, truth.step_length_assisted_m) < 0.01,
+        "assisted step {sl_a}"
+    );
+    assert!(
+        rel(sl_u, truth.step_length_unassisted_m) < 0.01,
+        "unassisted step {sl_u}"
+    );
+
+    // Stance by the 20 N threshold. The rigid unassisted landing stops the leg's motion along
+    // its axis, so its spring starts from rest and the force takes 26.5 ms to reach 20 N: the
+    // lab's stance is 2.3 points shorter than the model's contact (68.0 %). The threshold
+    // stance of the simulator's own, unfiltered force is the reference; the analysis's 30 Hz
+    // filter smears the assisted landing's 553 N jump over ≈ 7 ms (0.6 points).
+    let (st_a, st_u) = threshold_stance_pct(&gait, 20.0);
+    let (sa, su) = (side("stance_pct", "left"), side("stance_pct", "right"));
+    assert!((sa - st_a).abs() < 1.0, "assisted stance {sa} vs {st_a}");
+    assert!((su - st_u).abs() < 1.0, "unassisted stance {su} vs {st_u}");
+    assert!(truth.stance_pct_unassisted - su > 1.5);
+
+    // Peak angles of the assisted leg (the markers are filtered at 6 Hz): measured +0.02° and
+    // +0.23°.
+    let (hip, knee) = (
+        side("peak_hip_flexion_deg", "left"),
+        side("peak_knee_flexion_deg", "left"),
+    );
+    assert!(
+        (hip - truth.peak_hip_deg).abs() < 0.5,
+        "hip {hip} vs {}",
+        truth.peak_hip_deg
+    );
+    assert!(
+        (knee - truth.peak_knee_deg).abs() < 0.5,
+        "knee {knee} vs {}",
+        truth.peak_knee_deg
+    );
+    // The unassisted leg is rigid: no knee flexion at all.
+    assert!(side("peak_knee_flexion_deg", "right").abs() < 1e-3);
+
+    // θ at the start of each side's single support is the other swing's θ_s, which the
+    // frozen patterns hold (the model's φ = −θ): measured 0.13° and 0.10° apart (the 20 N
+    // toe-off comes 3 ms before the model's lift-off).
+    let th_a = side("theta_ss_start_deg", "left");
+    let th_u = side("theta_ss_start_deg", "right");
+    let us_start = -gait.coordination.unassisted.theta_start_rad.to_degrees();
+    let as_start = -gait.coordination.assisted.theta_start_rad.to_degrees();
+    assert!((th_a - us_start).abs() < 0.3, "{th_a} vs {us_start}");
+    assert!((th_u - as_start).abs() < 0.3, "{th_u} vs {as_start}");
+}
+
+#[test]
+fn a_gait_that_does_not_walk_gives_a_clear_error_and_no_session() {
+    let d = tempfile::tempdir().unwrap();
+    let mut g: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(repo_root().join("docs/results/stable_0633_gait.json")).unwrap(),
+    )
+    .unwrap();
+    // a start state 10 cm too low: the stance spring is crushed and the walk fails at once
+    g["fixed_point"][1] = (g["fixed_point"][1].as_f64().unwrap() - 0.1).into();
+    let bad = d.path().join("bad_gait.json");
+    std::fs::write(&bad, g.to_string()).unwrap();
+    let out = d.path().join("out");
+    let o = gaitlab(&[
+        "sample-data",
+        "--from-gait",
+        bad.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(1));
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert!(e.contains("bad_gait.json"), "{e}");
+    assert!(!out.join("M01").exists());
+}
+
+#[test]
+fn the_c3d_carries_the_simulators_forces_at_its_point_feet() {
+    // Read back through the C3D reader and the plates' own calibration (not the analysis):
+    // each plate's lab-frame reaction must be the simulator's ground reaction of the leg on
+    // that belt, to the C3D's f32 storage, and its CoP the point foot on the moving belt.
+    use gaitlab_fit::biped::{Dynamics, RunOptions, Simulator};
+    use gaitlab_ingest::forceplate::lab_wrench;
+    use gaitlab_ingest::frame::AxisMap;
+    let gait_path = repo_root().join("docs/results/stable_0633_gait.json");
+    let g = Gait::load(&gait_path).unwrap();
+    let d = tempfile::tempdir().unwrap();
+    let o = gaitlab(&[
+        "sample-data",
+        "--from-gait",
+        gait_path.to_str().unwrap(),
+        "--out",
+        d.path().to_str().unwrap(),
+        "--duration-s",
+        "2",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let trial =
+        gaitlab_ingest::c3d::read(&d.path().join("M01/Baseline.c3d"), &AxisMap::IDENTITY).unwrap();
+    assert_eq!(trial.plates.len(), 2);
+    let dt = 1.0 / 2000.0;
+    let dy = Dynamics::new(g.model);
+    let opts = RunOptions {
+        steps: 4,
+        sample_period_s: dt,
+        ..g.run_options()
+    };
+    let r = Simulator::new(&dy, &g.coordination_controller(), opts).run(&g.fixed_point);
+    let left = lab_wrench(&trial.plates[0], 20.0).unwrap(); // assisted (push-off right)
+    let right = lab_wrench(&trial.plates[1], 20.0).unwrap();
+    let v = g.metrics.speed_m_s;
+    let x0 = r.samples[0].x_hip_m;
+    let mut checked = 0;
+    for s in r.samples.iter().filter(|s| s.t_s < 1.99) {
+        let k = (s.t_s / dt).round();
+        if (s.t_s - k * dt).abs() > 1e-9 {
+            continue;
+        }
+        let k = k as usize;
+        for (w, f, phi, len) in [
+            (
+                &left[k],
+                [s.grf_assisted_x_n, s.grf_assisted_y_n],
+                s.phi_thigh_rad,
+                s.r_assisted_m,
+            ),
+            (
+                &right[k],
+                [s.grf_unassisted_x_n, s.grf_unassisted_y_n],
+                s.phi_unassisted_rad,
+                s.r_unassisted_m,
+            ),
+        ] {
+            // f32 channels: 1e-6 relative of the largest force (≈ 1e-3 N)
+            assert!(
+                (w.grf_n[0] - f[0]).abs() < 2e-3,
+                "t {} fx {:?} vs {f:?}",
+                s.t_s,
+                w.grf_n
+            );
+            assert!(
+                (w.grf_n[1] - f[1]).abs() < 2e-3,
+                "t {} fy {:?} vs {f:?}",
+                s.t_s,
+                w.grf_n
+            );
+            if f[1] > 100.0 {
+                // point foot = hip − r (sin φ, cos φ), carried back by the belt
+                let foot_x = s.x_hip_m - len * phi.sin() - v * s.t_s - x0;
+                assert!(
+                    (w.cop_m[0] - foot_x).abs() < 1e-4,
+                    "t {} cop {:?}",
+                    s.t_s,
+                    w.cop_m
+                );
+                assert!(w.cop_m[1].abs() < 1e-6);
+                checked += 1;
+            }
+        }
+    }
+    assert!(checked > 2000, "{checked}");
+}
