@@ -32,18 +32,35 @@ fn threshold_stance_pct(g: &Gait, threshold_n: f64) -> (f64, f64) {
     (100.0 * a as f64 / n as f64, 100.0 * u as f64 / n as f64)
 }
 
-#[test]
-fn process_finds_the_gait_the_model_walked() {
-    let gait_path = repo_root().join("docs/results/stable_0633_gait.json");
-    let gait = Gait::load(&gait_path).unwrap();
-    let d = tempfile::tempdir().unwrap();
-    let o = gaitlab(&[
+/// The recorded stable gait (docs/RESULTS.md) and its path.
+fn stable_gait() -> (std::path::PathBuf, Gait) {
+    let p = repo_root().join("docs/results/stable_0633_gait.json");
+    let g = Gait::load(&p).unwrap();
+    (p, g)
+}
+
+/// `gaitlab sample-data --from-gait GAIT --out OUT EXTRA…`; returns the output.
+fn synthesise(
+    gait: &std::path::Path,
+    out: &std::path::Path,
+    extra: &[&str],
+) -> std::process::Output {
+    let mut args = vec![
         "sample-data",
         "--from-gait",
-        gait_path.to_str().unwrap(),
+        gait.to_str().unwrap(),
         "--out",
-        d.path().to_str().unwrap(),
-    ]);
+        out.to_str().unwrap(),
+    ];
+    args.extend_from_slice(extra);
+    gaitlab(&args)
+}
+
+#[test]
+fn process_finds_the_gait_the_model_walked() {
+    let (gait_path, gait) = stable_gait();
+    let d = tempfile::tempdir().unwrap();
+    let o = synthesise(&gait_path, d.path(), &[]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let dir = d.path().join("M01");
     // the session carries the gait it was made from, unchanged
@@ -144,22 +161,14 @@ fn process_finds_the_gait_the_model_walked() {
 #[test]
 fn a_gait_that_does_not_walk_gives_a_clear_error_and_no_session() {
     let d = tempfile::tempdir().unwrap();
-    let mut g: serde_json::Value = serde_json::from_str(
-        &std::fs::read_to_string(repo_root().join("docs/results/stable_0633_gait.json")).unwrap(),
-    )
-    .unwrap();
+    let mut g: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(stable_gait().0).unwrap()).unwrap();
     // a start state 10 cm too low: the stance spring is crushed and the walk fails at once
     g["fixed_point"][1] = (g["fixed_point"][1].as_f64().unwrap() - 0.1).into();
     let bad = d.path().join("bad_gait.json");
     std::fs::write(&bad, g.to_string()).unwrap();
     let out = d.path().join("out");
-    let o = gaitlab(&[
-        "sample-data",
-        "--from-gait",
-        bad.to_str().unwrap(),
-        "--out",
-        out.to_str().unwrap(),
-    ]);
+    let o = synthesise(&bad, &out, &[]);
     assert_eq!(o.status.code(), Some(1));
     let e = String::from_utf8_lossy(&o.stderr);
     assert!(e.contains("bad_gait.json"), "{e}");
@@ -174,18 +183,9 @@ fn the_c3d_carries_the_simulators_forces_at_its_point_feet() {
     use gaitlab_fit::biped::{Dynamics, RunOptions, Simulator};
     use gaitlab_ingest::forceplate::lab_wrench;
     use gaitlab_ingest::frame::AxisMap;
-    let gait_path = repo_root().join("docs/results/stable_0633_gait.json");
-    let g = Gait::load(&gait_path).unwrap();
+    let (gait_path, g) = stable_gait();
     let d = tempfile::tempdir().unwrap();
-    let o = gaitlab(&[
-        "sample-data",
-        "--from-gait",
-        gait_path.to_str().unwrap(),
-        "--out",
-        d.path().to_str().unwrap(),
-        "--duration-s",
-        "2",
-    ]);
+    let o = synthesise(&gait_path, d.path(), &["--duration-s", "2"]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let trial =
         gaitlab_ingest::c3d::read(&d.path().join("M01/Baseline.c3d"), &AxisMap::IDENTITY).unwrap();
