@@ -56,6 +56,21 @@ fn synthesise(
     gaitlab(&args)
 }
 
+/// The unassisted leg's shortest length over a cycle [m].
+fn shortest_unassisted_leg_m(g: &Gait) -> f64 {
+    let dy = Dynamics::new(g.model);
+    let opts = RunOptions {
+        steps: 2,
+        sample_period_s: 1e-4,
+        ..g.run_options()
+    };
+    let r = Simulator::new(&dy, &g.coordination_controller(), opts).run(&g.fixed_point);
+    r.samples
+        .iter()
+        .map(|s| s.r_unassisted_m)
+        .fold(f64::INFINITY, f64::min)
+}
+
 #[test]
 fn process_finds_the_gait_the_model_walked() {
     let (gait_path, gait) = stable_gait();
@@ -128,8 +143,9 @@ fn process_finds_the_gait_the_model_walked() {
     assert!((su - st_u).abs() < 1.0, "unassisted stance {su} vs {st_u}");
     assert!(truth.stance_pct_unassisted - su > 1.5);
 
-    // Peak angles of the assisted leg (the markers are filtered at 6 Hz): measured +0.02° and
-    // +0.23°.
+    // Peak angles of the assisted leg (the markers are filtered at 6 Hz; in stance the thigh
+    // marker line follows the bent two-link reading of the SLIP leg): measured −0.31° and
+    // +0.02°.
     let (hip, knee) = (
         side("peak_hip_flexion_deg", "left"),
         side("peak_knee_flexion_deg", "left"),
@@ -144,8 +160,19 @@ fn process_finds_the_gait_the_model_walked() {
         "knee {knee} vs {}",
         truth.peak_knee_deg
     );
-    // The unassisted leg is rigid: no knee flexion at all.
-    assert!(side("peak_knee_flexion_deg", "right").abs() < 1e-3);
+    // The unassisted leg has no knee: its markers read the SLIP's compression through the
+    // two-link leg of the same hip–foot distance, so its peak knee flexion is that of its
+    // shortest stance length (the 6 Hz filter takes a little off the peak).
+    let r_min = shortest_unassisted_leg_m(&gait);
+    let (lt, ls) = (gait.model.thigh_length_m, gait.model.shank_length_m);
+    let knee_u = ((r_min * r_min - lt * lt - ls * ls) / (2.0 * lt * ls))
+        .acos()
+        .to_degrees();
+    let knee_right = side("peak_knee_flexion_deg", "right");
+    assert!(
+        (knee_right - knee_u).abs() < 1.0,
+        "{knee_right} vs {knee_u}"
+    );
 
     // θ at the start of each side's single support is the other swing's θ_s, which the
     // frozen patterns hold (the model's φ = −θ): measured 0.13° and 0.10° apart (the 20 N
@@ -251,4 +278,94 @@ fn the_c3d_carries_the_simulators_forces_at_its_point_feet() {
         }
     }
     assert!(checked > 2000, "{checked}");
+}
+
+/// RMS [deg] of `curve(θ) − pattern(θ)` over the swing points of `m`, θ in the model's sign,
+/// per row of the pattern.
+fn rms_against_pattern(
+    m: &gaitlab_fit::subject::coordination::MeasuredSwing,
+    values: impl Fn(usize, usize, f64) -> f64,
+    p: &gaitlab_fit::control::SwingPattern,
+) -> Vec<f64> {
+    use gaitlab_fit::control::bezier::Bezier;
+    p.coefficients
+        .iter()
+        .enumerate()
+        .map(|(j, c)| {
+            let b = Bezier::new(c).unwrap();
+            let mut ss = 0.0;
+            for (i, &s) in m.s.iter().enumerate() {
+                let theta = m.theta_start_rad + s * (m.theta_end_rad - m.theta_start_rad);
+                let sp = (theta - p.theta_start_rad) / (p.theta_end_rad - p.theta_start_rad);
+                ss += (values(j, i, theta) - b.eval(sp).0).powi(2);
+            }
+            (ss / m.s.len() as f64).sqrt().to_degrees()
+        })
+        .collect()
+}
+
+#[test]
+fn the_coordination_fit_gives_back_the_patterns_the_model_walked() {
+    // The model session's analysis, through the coordination fit of the subject-fit issue:
+    // the measured coordination curves (assisted hip and knee against the unassisted stance
+    // θ, unassisted hip against the assisted θ) and the Bézier rows fitted to them must be the
+    // model's own patterns over the θ each swing walks. The issue's round-trip bound is 1° RMS.
+    use gaitlab_analysis::pipeline::{AnalysisSettings, analyse_trial};
+    use gaitlab_fit::control::Gains;
+    use gaitlab_fit::subject::coordination::{
+        FitOptions, assisted_side, fit_coordination, measured_coordination,
+    };
+    let (gait_path, g) = stable_gait();
+    let d = tempfile::tempdir().unwrap();
+    let o = synthesise(&gait_path, d.path(), &[]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let session = gaitlab_ingest::session::load_session(&d.path().join("M01")).unwrap();
+    let cfg = &session.config.trials[0];
+    let trial = gaitlab_ingest::read::read_trial(&session, cfg).unwrap();
+    let subject = &session.config.subject;
+    let a = analyse_trial(
+        &trial,
+        cfg,
+        subject,
+        &session.config.lab,
+        &AnalysisSettings::default(),
+    )
+    .unwrap();
+    let side = assisted_side(subject.pushoff_side, None);
+    let m =
+        measured_coordination(&a, side, g.model.thigh_length_m, g.model.shank_length_m).unwrap();
+    let fit = fit_coordination(&m, &FitOptions::default(), Gains::default()).unwrap();
+    let c = &g.coordination;
+    let measured_a = rms_against_pattern(&m.assisted, |j, i, _| m.assisted.rows[j][i], &c.assisted);
+    let measured_u = rms_against_pattern(
+        &m.unassisted,
+        |j, i, _| m.unassisted.rows[j][i],
+        &c.unassisted,
+    );
+    let eval = |p: &gaitlab_fit::control::SwingPattern, j: usize, theta: f64| {
+        let b = gaitlab_fit::control::bezier::Bezier::new(&p.coefficients[j]).unwrap();
+        b.eval((theta - p.theta_start_rad) / (p.theta_end_rad - p.theta_start_rad))
+            .0
+    };
+    let fitted_a = rms_against_pattern(
+        &m.assisted,
+        |j, _, th| eval(&fit.coordination.assisted, j, th),
+        &c.assisted,
+    );
+    let fitted_u = rms_against_pattern(
+        &m.unassisted,
+        |j, _, th| eval(&fit.coordination.unassisted, j, th),
+        &c.unassisted,
+    );
+    // measured 0.49° / 0.92° (assisted hip / knee: the 6 Hz marker filter across the landing,
+    // where the knee stops at once) and 0.24° (unassisted hip); the fitted rows 0.46° / 0.87°
+    // and 0.23°
+    for (what, v) in [
+        ("measured assisted", &measured_a),
+        ("measured unassisted", &measured_u),
+        ("fitted assisted", &fitted_a),
+        ("fitted unassisted", &fitted_u),
+    ] {
+        assert!(v.iter().all(|&x| x < 1.0), "{what}: {v:?} deg RMS");
+    }
 }

@@ -12,8 +12,8 @@
 //!   backwards at the gait's mean speed, so lab x = model x − v·t − x_hip(0);
 //! - the assisted leg is the side that is not the push-off side; the feet walk at
 //!   z = ∓[`FOOT_Z_M`] on the left and right belt plates;
-//! - markers: `HJC` at the hip point, `KNE` at the knee (on a straight SLIP leg, at the
-//!   fraction l_t/(l_t + l_s) of the hip–foot line, so its knee angle is 0), `ANK` at the
+//! - markers: `HJC` at the hip point, `KNE` at the knee (of a SLIP leg: where a thigh and
+//!   shank spanning its hip–foot distance put it, bent forward), `ANK` at the
 //!   model's point foot, `HEE`/`TOE` a level foot [`HEEL_BEHIND_M`] behind and [`TOE_AHEAD_M`]
 //!   ahead of it, `ASI` [`ASIS_ABOVE_M`] above the hip; no noise, no gaps;
 //! - plates: each foot's ground reaction (the simulator's, force on the body) at its point
@@ -145,9 +145,28 @@ fn leg_points(s: &Sample, assisted: bool, thigh_m: f64, shank_m: f64) -> [[f64; 
     } else {
         (s.phi_unassisted_rad, s.r_unassisted_m)
     };
-    let knee = down(hip, r * thigh_m / (thigh_m + shank_m), phi);
     let foot = down(hip, r, phi);
-    [hip, knee, foot]
+    [hip, knee_on_leg_line(hip, foot, thigh_m, shank_m), foot]
+}
+
+/// The knee of a thigh and shank spanning hip → foot, bent forward: a SLIP leg of length r is
+/// read as the two-link leg with that hip–foot distance (the thesis's map Γ at touchdown), so
+/// the knee marker is continuous when a bent leg lands and a compressed stance leg shows knee
+/// flexion; at r ≥ l_t + l_s the leg is straight.
+fn knee_on_leg_line(hip: [f64; 2], foot: [f64; 2], thigh_m: f64, shank_m: f64) -> [f64; 2] {
+    let d = [foot[0] - hip[0], foot[1] - hip[1]];
+    let r = d[0].hypot(d[1]);
+    let u = [d[0] / r, d[1] / r];
+    // forward normal of the downward hip → foot line
+    let n = [-u[1], u[0]];
+    // angle at the hip between the thigh and the line (law of cosines)
+    let cos_a =
+        ((thigh_m * thigh_m + r * r - shank_m * shank_m) / (2.0 * thigh_m * r)).clamp(-1.0, 1.0);
+    let sin_a = (1.0 - cos_a * cos_a).sqrt();
+    [
+        hip[0] + thigh_m * (cos_a * u[0] + sin_a * n[0]),
+        hip[1] + thigh_m * (cos_a * u[1] + sin_a * n[1]),
+    ]
 }
 
 /// The trial (plates and markers in the lab frame) and the truth of `spec`.
