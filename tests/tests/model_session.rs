@@ -200,6 +200,21 @@ fn a_gait_that_does_not_walk_gives_a_clear_error_and_no_session() {
     let e = String::from_utf8_lossy(&o.stderr);
     assert!(e.contains("bad_gait.json"), "{e}");
     assert!(!out.join("M01").exists());
+
+    // a start 0.1 mm off the fixed point walks, but is not the periodic gait its file claims
+    let mut g: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(stable_gait().0).unwrap()).unwrap();
+    g["fixed_point"][1] = (g["fixed_point"][1].as_f64().unwrap() + 1e-4).into();
+    let off = d.path().join("off_gait.json");
+    std::fs::write(&off, g.to_string()).unwrap();
+    let o = synthesise(&off, &out, &[]);
+    assert_eq!(o.status.code(), Some(1));
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        e.contains("off_gait.json") && e.contains("not periodic"),
+        "{e}"
+    );
+    assert!(!out.join("M01").exists());
 }
 
 #[test]

@@ -192,11 +192,10 @@ pub fn synthesize_model_trial(
             failure: f.to_string(),
         });
     }
+    // one section state per cycle (at every AL reached)
     let drift = r
         .sections
         .iter()
-        .skip(1)
-        .step_by(2)
         .flat_map(|x| (0..4).map(move |i| (x[i] - g.fixed_point[i]).abs()))
         .fold(0.0, f64::max);
     if drift > MAX_SECTION_DRIFT {
