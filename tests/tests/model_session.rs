@@ -136,7 +136,7 @@ fn process_finds_the_gait_the_model_walked() {
     // its axis, so its spring starts from rest and the force takes 26.5 ms to reach 20 N: the
     // lab's stance is 2.3 points shorter than the model's contact (68.0 %). The threshold
     // stance of the simulator's own, unfiltered force is the reference; the analysis's 30 Hz
-    // filter smears the assisted landing's 553 N jump over ≈ 7 ms (0.6 points).
+    // filter makes the assisted landing's 553 N jump cross 20 N ≈ 10 ms early (0.8 points).
     let (st_a, st_u) = threshold_stance_pct(&gait, 20.0);
     let (sa, su) = (side("stance_pct", "left"), side("stance_pct", "right"));
     assert!((sa - st_a).abs() < 1.0, "assisted stance {sa} vs {st_a}");
@@ -383,4 +383,96 @@ fn the_coordination_fit_gives_back_the_patterns_the_model_walked() {
     ] {
         assert!(v.iter().all(|&x| x < 1.0), "{what}: {v:?} deg RMS");
     }
+}
+
+#[test]
+fn the_mean_joint_curves_are_the_models_over_its_gait_cycle() {
+    // The analysis's mean assisted hip and knee over the gait cycle (0 % = heel strike) against
+    // the same angles computed from the session's own, unfiltered markers over the same
+    // strides: what is left is the 6 Hz marker filter and the stride averaging (measured
+    // 0.47° hip, 0.88° knee RMS; against the model's exact touchdown as 0 % it would be 1.14°
+    // and 1.46°, the 10 ms by which the 20 N heel strike leads it). The round trip's bound is
+    // 1° RMS.
+    use gaitlab_analysis::pipeline::{AnalysisSettings, analyse_trial};
+    use gaitlab_fit::biped::{Dynamics, RunOptions, Simulator};
+    let (gait_path, g) = stable_gait();
+    let d = tempfile::tempdir().unwrap();
+    let o = synthesise(&gait_path, d.path(), &[]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let session = gaitlab_ingest::session::load_session(&d.path().join("M01")).unwrap();
+    let cfg = &session.config.trials[0];
+    let trial = gaitlab_ingest::read::read_trial(&session, cfg).unwrap();
+    let a = analyse_trial(
+        &trial,
+        cfg,
+        &session.config.subject,
+        &session.config.lab,
+        &AnalysisSettings::default(),
+    )
+    .unwrap();
+    let cycles = &a.cycles[&Side::Left]; // the assisted side
+    // the model's AI times: step 0 (the assisted swing from t = 0) lands at its step time
+    // minus its double stance; then once per cycle
+    let dy = Dynamics::new(g.model);
+    let r = Simulator::new(
+        &dy,
+        &g.coordination_controller(),
+        RunOptions {
+            steps: 2,
+            ..g.run_options()
+        },
+    )
+    .run(&g.fixed_point);
+    let t_ai = r.steps[0].step_time_s - r.steps[0].double_stance_s;
+    let period = g.metrics.cycle_time_s;
+    // angles from raw markers (lab frame, 100 Hz): hip flexion = thigh (hip → knee) from the
+    // downward vertical, knee flexion = thigh − shank (docs/conventions.md)
+    let m = trial.markers.as_ref().unwrap();
+    let at = |label: &str, t: f64| -> [f64; 3] {
+        let i = m.index_of(label).unwrap();
+        let x = t * m.time.rate_hz;
+        let (k, f) = (x.floor() as usize, x - x.floor());
+        let (p, q) = (m.positions_m[i][k], m.positions_m[i][k + 1]);
+        [0, 1, 2].map(|c| p[c] + f * (q[c] - p[c]))
+    };
+    let seg = |a: [f64; 3], b: [f64; 3]| (b[0] - a[0]).atan2(a[1] - b[1]);
+    let mut err = [0.0f64; 2];
+    let mut n = 0;
+    // cycles normalised as the analysis does, from its own heel strikes and stride times
+    let starts: Vec<(f64, f64)> = a
+        .strides
+        .iter()
+        .filter(|s| s.side == Side::Left)
+        .map(|s| (s.heel_strike_s, s.stride_time_s))
+        .collect();
+    assert!(starts.len() >= 9);
+    // those heel strikes come a few ms before the model's touchdown: the 30 Hz filter spreads
+    // the landing's 553 N jump (measured: 9.6–10.0 ms at every stride)
+    for &(hs, _) in &starts {
+        let k = ((hs - t_ai) / period).round();
+        let early = t_ai + k * period - hs;
+        assert!(
+            (0.008..0.011).contains(&early),
+            "heel strike {early} s before AI"
+        );
+    }
+    for &(t0, dur) in &starts {
+        for (p, (hm, km)) in cycles
+            .hip_flexion_deg
+            .mean
+            .iter()
+            .zip(&cycles.knee_flexion_deg.mean)
+            .enumerate()
+        {
+            let t = t0 + dur * p as f64 / 100.0;
+            let (hip, knee, ankle) = (at("LHJC", t), at("LKNE", t), at("LANK", t));
+            let thigh = seg(hip, knee);
+            let shank = seg(knee, ankle);
+            err[0] += (hm - thigh.to_degrees()).powi(2);
+            err[1] += (km - (thigh - shank).to_degrees()).powi(2);
+            n += 1;
+        }
+    }
+    let rms = err.map(|e| (e / n as f64).sqrt());
+    assert!(rms[0] < 1.0 && rms[1] < 1.0, "{rms:?}");
 }
