@@ -295,28 +295,62 @@ fn the_c3d_carries_the_simulators_forces_at_its_point_feet() {
     assert!(checked > 2000, "{checked}");
 }
 
-/// RMS [deg] of `curve(θ) − pattern(θ)` over the swing points of `m`, θ in the model's sign,
-/// per row of the pattern.
+/// Row `j` of a swing pattern at stance-leg angle θ (model sign) [rad].
+fn pattern_at(p: &gaitlab_fit::control::SwingPattern, j: usize, theta: f64) -> f64 {
+    let b = gaitlab_fit::control::bezier::Bezier::new(&p.coefficients[j]).unwrap();
+    b.eval((theta - p.theta_start_rad) / (p.theta_end_rad - p.theta_start_rad))
+        .0
+}
+
+/// RMS [deg] of `curve(j, i, θ) − pattern(θ)` over the swing points of `m`, θ in the model's
+/// sign, per row of the pattern.
 fn rms_against_pattern(
     m: &gaitlab_fit::subject::coordination::MeasuredSwing,
-    values: impl Fn(usize, usize, f64) -> f64,
+    curve: impl Fn(usize, usize, f64) -> f64,
     p: &gaitlab_fit::control::SwingPattern,
 ) -> Vec<f64> {
-    use gaitlab_fit::control::bezier::Bezier;
-    p.coefficients
-        .iter()
-        .enumerate()
-        .map(|(j, c)| {
-            let b = Bezier::new(c).unwrap();
-            let mut ss = 0.0;
-            for (i, &s) in m.s.iter().enumerate() {
-                let theta = m.theta_start_rad + s * (m.theta_end_rad - m.theta_start_rad);
-                let sp = (theta - p.theta_start_rad) / (p.theta_end_rad - p.theta_start_rad);
-                ss += (values(j, i, theta) - b.eval(sp).0).powi(2);
-            }
+    (0..p.coefficients.len())
+        .map(|j| {
+            let ss: f64 =
+                m.s.iter()
+                    .enumerate()
+                    .map(|(i, &s)| {
+                        let theta = m.theta_start_rad + s * (m.theta_end_rad - m.theta_start_rad);
+                        (curve(j, i, theta) - pattern_at(p, j, theta)).powi(2)
+                    })
+                    .sum();
             (ss / m.s.len() as f64).sqrt().to_degrees()
         })
         .collect()
+}
+
+/// The model session of the stable gait, synthesised through the binary, read and analysed
+/// as `gaitlab process` does: (gait, session, trial, analysis). The temporary folder lives
+/// as long as the returned guard.
+fn analysed_model_session() -> (
+    Gait,
+    gaitlab_ingest::session::Session,
+    gaitlab_ingest::trial::Trial,
+    gaitlab_analysis::pipeline::TrialAnalysis,
+    tempfile::TempDir,
+) {
+    use gaitlab_analysis::pipeline::{AnalysisSettings, analyse_trial};
+    let (gait_path, g) = stable_gait();
+    let d = tempfile::tempdir().unwrap();
+    let o = synthesise(&gait_path, d.path(), &[]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let session = gaitlab_ingest::session::load_session(&d.path().join("M01")).unwrap();
+    let cfg = &session.config.trials[0];
+    let trial = gaitlab_ingest::read::read_trial(&session, cfg).unwrap();
+    let a = analyse_trial(
+        &trial,
+        cfg,
+        &session.config.subject,
+        &session.config.lab,
+        &AnalysisSettings::default(),
+    )
+    .unwrap();
+    (g, session, trial, a, d)
 }
 
 #[test]
@@ -325,27 +359,12 @@ fn the_coordination_fit_gives_back_the_patterns_the_model_walked() {
     // the measured coordination curves (assisted hip and knee against the unassisted stance
     // θ, unassisted hip against the assisted θ) and the Bézier rows fitted to them must be the
     // model's own patterns over the θ each swing walks. The round-trip bound is 1° RMS.
-    use gaitlab_analysis::pipeline::{AnalysisSettings, analyse_trial};
     use gaitlab_fit::control::Gains;
     use gaitlab_fit::subject::coordination::{
         FitOptions, assisted_side, fit_coordination, measured_coordination,
     };
-    let (gait_path, g) = stable_gait();
-    let d = tempfile::tempdir().unwrap();
-    let o = synthesise(&gait_path, d.path(), &[]);
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let session = gaitlab_ingest::session::load_session(&d.path().join("M01")).unwrap();
-    let cfg = &session.config.trials[0];
-    let trial = gaitlab_ingest::read::read_trial(&session, cfg).unwrap();
+    let (g, session, _, a, _dir) = analysed_model_session();
     let subject = &session.config.subject;
-    let a = analyse_trial(
-        &trial,
-        cfg,
-        subject,
-        &session.config.lab,
-        &AnalysisSettings::default(),
-    )
-    .unwrap();
     let side = assisted_side(subject.pushoff_side, None);
     let m =
         measured_coordination(&a, side, g.model.thigh_length_m, g.model.shank_length_m).unwrap();
@@ -357,19 +376,14 @@ fn the_coordination_fit_gives_back_the_patterns_the_model_walked() {
         |j, i, _| m.unassisted.rows[j][i],
         &c.unassisted,
     );
-    let eval = |p: &gaitlab_fit::control::SwingPattern, j: usize, theta: f64| {
-        let b = gaitlab_fit::control::bezier::Bezier::new(&p.coefficients[j]).unwrap();
-        b.eval((theta - p.theta_start_rad) / (p.theta_end_rad - p.theta_start_rad))
-            .0
-    };
     let fitted_a = rms_against_pattern(
         &m.assisted,
-        |j, _, th| eval(&fit.coordination.assisted, j, th),
+        |j, _, th| pattern_at(&fit.coordination.assisted, j, th),
         &c.assisted,
     );
     let fitted_u = rms_against_pattern(
         &m.unassisted,
-        |j, _, th| eval(&fit.coordination.unassisted, j, th),
+        |j, _, th| pattern_at(&fit.coordination.unassisted, j, th),
         &c.unassisted,
     );
     // measured 0.49° / 0.92° (assisted hip / knee: the 6 Hz marker filter across the landing,
@@ -393,23 +407,8 @@ fn the_mean_joint_curves_are_the_models_over_its_gait_cycle() {
     // 0.47° hip, 0.88° knee RMS; against the model's exact touchdown as 0 % it would be 1.14°
     // and 1.46°, the 10 ms by which the 20 N heel strike leads it). The round trip's bound is
     // 1° RMS.
-    use gaitlab_analysis::pipeline::{AnalysisSettings, analyse_trial};
     use gaitlab_fit::biped::{Dynamics, RunOptions, Simulator};
-    let (gait_path, g) = stable_gait();
-    let d = tempfile::tempdir().unwrap();
-    let o = synthesise(&gait_path, d.path(), &[]);
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let session = gaitlab_ingest::session::load_session(&d.path().join("M01")).unwrap();
-    let cfg = &session.config.trials[0];
-    let trial = gaitlab_ingest::read::read_trial(&session, cfg).unwrap();
-    let a = analyse_trial(
-        &trial,
-        cfg,
-        &session.config.subject,
-        &session.config.lab,
-        &AnalysisSettings::default(),
-    )
-    .unwrap();
+    let (g, _, trial, a, _dir) = analysed_model_session();
     let cycles = &a.cycles[&Side::Left]; // the assisted side
     // the model's AI times: step 0 (the assisted swing from t = 0) lands at its step time
     // minus its double stance; then once per cycle

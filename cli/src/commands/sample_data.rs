@@ -61,9 +61,10 @@ fn model_session(a: &SampleDataArgs, gait: &Path) -> Result<Outcome, Failure> {
             a.duration_s
         )));
     }
-    if !(1.0..=2.5).contains(&a.height_m) {
+    let (lo, hi) = gaitlab_fit::subject::scaling::ADULT_HEIGHT_M;
+    if !(lo..=hi).contains(&a.height_m) {
         return Err(Failure::Input(format!(
-            "--height-m {}: expected an adult's height in metres (1–2.5)",
+            "--height-m {}: expected an adult's height in metres ({lo}–{hi})",
             a.height_m
         )));
     }

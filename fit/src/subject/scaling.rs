@@ -127,6 +127,9 @@ pub fn fallback_stiffness_n_m(body_mass_kg: f64, leg_m: f64) -> f64 {
     TABLE1_STIFFNESS_N_M * (body_mass_kg / TABLE1_MASS_KG) * (TABLE1_LEG_M / leg_m)
 }
 
+/// The body heights the scaling tables are used for [m] (an adult's).
+pub const ADULT_HEIGHT_M: (f64, f64) = (1.0, 2.5);
+
 fn check(name: &'static str, v: f64, lo: f64, hi: f64) -> Result<f64, ScalingError> {
     if v.is_finite() && v >= lo && v <= hi {
         Ok(v)
@@ -159,7 +162,7 @@ pub fn scale(
     stiffness_n_m: Option<f64>,
 ) -> Result<Scaled, ScalingError> {
     let m = check("body_mass_kg", body_mass_kg, 20.0, 300.0)?;
-    let h = check("height_m", height_m, 1.0, 2.5)?;
+    let h = check("height_m", height_m, ADULT_HEIGHT_M.0, ADULT_HEIGHT_M.1)?;
     let len = |name, v: Option<f64>| v.map(|x| check(name, x, 0.1, 1.5)).transpose();
     let (mt, ms, ml) = (
         len("thigh_m", measured.thigh_m)?,
