@@ -184,6 +184,11 @@ pub struct DslipStep {
     pub peak_vertical_grf_bw: f64,
     /// Largest |E − E0| met at the phase ends [J].
     pub energy_drift: f64,
+    /// State at liftoff of the rear leg, (x − front foot, y, vx, vy): the biped's S_AL
+    /// coordinates.
+    pub liftoff: [f64; 4],
+    /// State at touchdown of the front leg, (x − rear foot, y, vx, vy).
+    pub touchdown: [f64; 4],
 }
 
 /// The walker with its integrator settings.
@@ -292,6 +297,8 @@ impl Dslip {
             ds_time: lo.t - td.t,
             peak_vertical_grf_bw: peak,
             energy_drift: drift,
+            liftoff: [lo.y[0] - front, lo.y[1], lo.y[2], lo.y[3]],
+            touchdown: td.y,
         })
     }
 
@@ -355,6 +362,31 @@ mod tests {
         close(valley, 0.246, 5e-4, "GRF valley");
         // energy is conserved to well below 1e-8 relative at tol 1e-12
         assert!(st.energy_drift / 840.0 < 1e-8, "drift {}", st.energy_drift);
+    }
+
+    #[test]
+    fn touchdown_and_liftoff_states_mirror_each_other() {
+        // a symmetric gait of a conservative walker is time-reversible about midstance: liftoff
+        // is touchdown with x and vy negated; touchdown happens at y = l0 sin α0 and liftoff
+        // with the rear leg back at l0 (step length behind the front foot)
+        let (w, _, st) = solve(20_000.0, 69.0, 840.0, 0.99);
+        let (td, lo) = (st.touchdown, st.liftoff);
+        close(
+            td[1],
+            w.params.rest_length * w.params.touchdown_angle.sin(),
+            1e-12,
+            "y at TD",
+        );
+        close(
+            (lo[0] + st.step_length).hypot(lo[1]),
+            w.params.rest_length,
+            1e-12,
+            "rear leg at LO",
+        );
+        close(lo[0], -td[0], 1e-9, "x at LO");
+        close(lo[1], td[1], 1e-9, "y at LO");
+        close(lo[2], td[2], 1e-9, "vx at LO");
+        close(lo[3], -td[3], 1e-9, "vy at LO");
     }
 
     #[test]
