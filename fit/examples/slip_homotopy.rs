@@ -60,10 +60,18 @@ fn main() {
     let start = phi_rear - phi_lo;
     let mid = |f: f64| start + f * (end - start);
     let flex = env("FLEX", 1.0);
-    let hip = vec![start, start, mid(0.5), mid(0.9), end, end];
+    let hf: Vec<f64> = std::env::var("HIPF").map_or(vec![0.5, 0.9, 1.0], |v| {
+        v.split(',').map(|x| x.parse().unwrap()).collect()
+    });
+    let hip = vec![start, start, mid(hf[0]), mid(hf[1]), mid(hf[2]), end];
     let coordination = Coordination {
         assisted: SwingPattern {
-            coefficients: vec![hip.clone(), vec![0.0, 0.0, flex, flex, 0.0, 0.0]],
+            coefficients: vec![hip.clone(), {
+                let k: Vec<f64> = std::env::var("KNEE").map_or(vec![flex, flex, 0.0], |v| {
+                    v.split(',').map(|x| x.parse().unwrap()).collect()
+                });
+                vec![0.0, 0.0, k[0], k[1], k[2], 0.0]
+            }],
             theta_start_rad: phi_lo,
             theta_end_rad: theta_f,
             match_start: true,

@@ -155,3 +155,66 @@ fn every_sample_and_step_column_is_documented() {
         );
     }
 }
+
+/// A gait.json carries the model its patterns and fixed point belong to; `simulate --gait`
+/// must run that model (it ran Table 1's, silently, until 2026-12-13). The fixture's model is
+/// Table 1's masses with a compliant touchdown (tests/data/simulate/README.md).
+#[test]
+fn a_gait_runs_under_its_own_model() {
+    let gait = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/data/simulate/compliant_gait.json"
+    );
+    let g: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(gait).unwrap()).unwrap();
+    assert_eq!(g["model"]["touchdown"], "compliant");
+    let d = tempfile::tempdir().unwrap();
+    let out = d.path().join("run.csv");
+    let args = |extra: &[&str]| {
+        let mut a = vec![
+            "simulate",
+            "--gait",
+            gait,
+            "--steps",
+            "4",
+            "--contact-checks",
+            "off",
+            "--tolerance",
+            "1e-12",
+            "--out",
+            out.to_str().unwrap(),
+        ];
+        a.extend_from_slice(extra);
+        gaitlab(&a)
+    };
+    let o = args(&[]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    // From the fixed point the run repeats the gait: two cycles at its speed (the fixed point's
+    // residual is 7e-15; the gait is unstable, ρ 1.23, so 4 steps grow it by at most 1.23²).
+    let (sh, steps) = csv_rows(&d.path().join("run_steps.csv"));
+    let col = |n: &str| sh.iter().position(|x| x == n).unwrap();
+    let sum = |r: &[Vec<String>], n: &str| {
+        r.iter()
+            .map(|s| s[col(n)].parse::<f64>().unwrap())
+            .sum::<f64>()
+    };
+    let v = g["speed_m_s"].as_f64().unwrap();
+    assert_eq!(steps.len(), 4);
+    for cycle in steps.chunks(2) {
+        let speed = sum(cycle, "step_length_m") / sum(cycle, "step_time_s");
+        assert!((speed - v).abs() < 1e-6, "cycle speed {speed} vs {v}");
+    }
+    // Under Table 1's rigid impact the same start cannot walk: the landed leg starts at rest
+    // and the trailing spring lifts it (docs/RESULTS.md).
+    let table1 = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../fit/models/thesis_table1.toml"
+    );
+    let o = args(&["--model", table1]);
+    assert_eq!(
+        o.status.code(),
+        Some(2),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+}

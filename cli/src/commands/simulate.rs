@@ -24,7 +24,8 @@ pub enum ControllerArg {
 
 #[derive(clap::Args)]
 pub struct SimulateArgs {
-    /// Model parameters (TOML; missing keys take Table 1's "Model" column, fit/models/thesis_table1.toml).
+    /// Model parameters (TOML; missing keys take Table 1's "Model" column,
+    /// fit/models/thesis_table1.toml). Default: the `--gait` file's model, else Table 1.
     #[arg(long)]
     pub model: Option<PathBuf>,
     /// A gait (gait.json: `coordination` patterns and the `fixed_point` on S_AL); default: the
@@ -66,6 +67,8 @@ pub struct SimulateArgs {
 /// The parts of gait.json the simulator needs (the full schema: docs/outputs.md).
 #[derive(Deserialize)]
 struct GaitFile {
+    /// The model the gait was designed for: its patterns and fixed point belong to it.
+    model: BipedParams,
     coordination: Coordination,
     fixed_point: [f64; 4],
 }
@@ -75,7 +78,7 @@ fn read_gait(path: &Path) -> Result<GaitFile, Failure> {
         .map_err(|e| Failure::Input(format!("{}: cannot read: {e}", path.display())))?;
     serde_json::from_str(&text).map_err(|e| {
         Failure::Input(format!(
-            "{}: line {}: not a gait.json (expected `coordination` and `fixed_point`): {e}",
+            "{}: line {}: not a gait.json (expected `model`, `coordination` and `fixed_point`): {e}",
             path.display(),
             e.line()
         ))
@@ -83,6 +86,18 @@ fn read_gait(path: &Path) -> Result<GaitFile, Failure> {
 }
 
 fn spec(a: &SimulateArgs) -> Result<(SimulationSpec, Option<SetPoint>), Failure> {
+    let (gait_model, coordination, start, designed) = match &a.gait {
+        Some(p) => {
+            let g = read_gait(p)?;
+            (Some(g.model), g.coordination, g.fixed_point, true)
+        }
+        None => (
+            None,
+            Coordination::reference(),
+            Coordination::REFERENCE_SECTION,
+            false,
+        ),
+    };
     let model = match &a.model {
         Some(p) => {
             let text = std::fs::read_to_string(p)
@@ -90,18 +105,7 @@ fn spec(a: &SimulateArgs) -> Result<(SimulationSpec, Option<SetPoint>), Failure>
             BipedParams::from_toml(&text)
                 .map_err(|e| Failure::Input(format!("{}: {e}", p.display())))?
         }
-        None => BipedParams::default(),
-    };
-    let (coordination, start, designed) = match &a.gait {
-        Some(p) => {
-            let g = read_gait(p)?;
-            (g.coordination, g.fixed_point, true)
-        }
-        None => (
-            Coordination::reference(),
-            Coordination::REFERENCE_SECTION,
-            false,
-        ),
+        None => gait_model.unwrap_or_default(),
     };
     let contact_checks = match a.contact_checks.as_deref() {
         Some("on") => true,
