@@ -1,4 +1,10 @@
-//! Development probe: the reduced-space (nested) design from a full design vector.
+//! Development probe: the reduced-space (nested) design from a full design vector or a
+//! gait.json (FROM; default: the default guess), printing the SQP log, the constraints and
+//! the polished gait (/tmp/nested_z.json, /tmp/nested_gait.json). Env: SETTINGS (a design
+//! settings TOML), then SPEED, STEP (a number or `none`), ASYM, LANDF, EIG (ρ itself as the
+//! stability measure), MARGIN, ITER override it; STAB imposes the stability bound; COMPLIANT
+//! the compliant touchdown; EPS, KD the PD gains (default: the FROM gait's); FEAS a
+//! feasibility-only solve.
 use gaitlab_fit::biped::BipedParams;
 use gaitlab_fit::control::Gains;
 use gaitlab_fit::gait::design::*;
@@ -6,7 +12,10 @@ use gaitlab_fit::gait::nested::*;
 use gaitlab_fit::optim::sqp::{Problem, Start, solve};
 
 fn main() {
-    let mut settings = DesignSettings::default();
+    let mut settings: DesignSettings = match std::env::var("SETTINGS") {
+        Ok(p) => toml::from_str(&std::fs::read_to_string(p).unwrap()).unwrap(),
+        Err(_) => DesignSettings::default(),
+    };
     if let Ok(v) = std::env::var("STEP") {
         settings.step_length_m = v.parse().ok();
     }
@@ -50,10 +59,23 @@ fn main() {
         },
         ..BipedParams::default()
     };
-    let mut p = GaitDesign::new(model, Gains::default(), settings);
+    let gains = match std::env::var("FROM") {
+        Ok(f) if f.ends_with(".json") => gaitlab_fit::gait::Gait::load(std::path::Path::new(&f))
+            .map_or(Gains::default(), |g| g.coordination.gains),
+        _ => Gains::default(),
+    };
+    let mut gains = gains;
+    if let Ok(v) = std::env::var("EPS") {
+        gains.epsilon = v.parse().unwrap();
+    }
+    if let Ok(v) = std::env::var("KD") {
+        gains.kd = v.parse().unwrap();
+    }
+    let mut p = GaitDesign::new(model, gains, settings);
     p.stability = std::env::var_os("STAB").is_some();
     let t = std::time::Instant::now();
-    let nd = NestedDesign::new(&p, &z0).unwrap();
+    let mut nd = NestedDesign::new(&p, &z0).unwrap();
+    nd.feasibility_only = std::env::var_os("FEAS").is_some();
     eprintln!("anchor {:?}", t.elapsed());
     let zp0 = patterns_of(&z0);
     let t = std::time::Instant::now();
@@ -83,7 +105,10 @@ fn main() {
             )
         },
     )
-    .unwrap();
+    .unwrap_or_else(|e| {
+        eprintln!("the SQP could not run: {e:?}");
+        std::process::exit(2)
+    });
     eprintln!("status {:?} in {:?}", res.status, t.elapsed());
     for (k, n) in en[PERIODICITY_ROWS..].iter().enumerate() {
         eprintln!(

@@ -64,14 +64,18 @@ fn main() {
         v.split(',').map(|x| x.parse().unwrap()).collect()
     });
     let hip = vec![start, start, mid(hf[0]), mid(hf[1]), mid(hf[2]), end];
+    let list = |k: &str, d: Vec<f64>| -> Vec<f64> {
+        std::env::var(k).map_or(d, |v| v.split(',').map(|x| x.parse().unwrap()).collect())
+    };
+    let knee = list("KNEE", vec![flex, flex, 0.0]);
+    let knee2 = list("KNEE2", knee.clone());
+    let knee_at = |t: f64| -> Vec<f64> {
+        let k: Vec<f64> = (0..3).map(|i| knee[i] + t * (knee2[i] - knee[i])).collect();
+        vec![0.0, 0.0, k[0], k[1], k[2], 0.0]
+    };
     let coordination = Coordination {
         assisted: SwingPattern {
-            coefficients: vec![hip.clone(), {
-                let k: Vec<f64> = std::env::var("KNEE").map_or(vec![flex, flex, 0.0], |v| {
-                    v.split(',').map(|x| x.parse().unwrap()).collect()
-                });
-                vec![0.0, 0.0, k[0], k[1], k[2], 0.0]
-            }],
+            coefficients: vec![hip.clone(), knee_at(0.0)],
             theta_start_rad: phi_lo,
             theta_end_rad: theta_f,
             match_start: true,
@@ -96,13 +100,20 @@ fn main() {
     }
     if let Ok(v) = std::env::var("TARGET") {
         let v: f64 = v.parse().unwrap();
-        let mut z = [lo[0], lo[1], lo[2], lo[3], 0.0];
+        let mut z: [f64; 5] = match std::env::var("ZFROM") {
+            Ok(f) => serde_json::from_str(&std::fs::read_to_string(f).unwrap()).unwrap(),
+            Err(_) => [lo[0], lo[1], lo[2], lo[3], 0.0],
+        };
         let n = env("N", 10.0) as usize;
-        let mu0 = env("MU0", 0.02);
+        let (mu0, mu1) = (env("MU0", 0.02), env("MU1", 1.0));
         for i in 0..=n {
-            let mu = mu0 + (1.0 - mu0) * i as f64 / n as f64;
+            let t = i as f64 / n as f64;
+            let mu = mu0 + (mu1 - mu0) * t;
+            let mut coordination = coordination.clone();
+            coordination.assisted.coefficients[1] = knee_at(t);
             match augmented_newton(model(mu), &coordination, &mut z, v, opts) {
                 Ok(res) => {
+                    std::fs::write("/tmp/slip_z.json", serde_json::to_string(&z).unwrap()).unwrap();
                     let mut c = coordination.clone();
                     shift(&mut c, z[4]);
                     let x = [z[0], z[1], z[2], z[3]];

@@ -220,6 +220,77 @@ fn the_recorded_stable_gait_is_periodic_physical_and_stable() {
     assert!(m.peak_torque.max() < 100.0, "{:?}", m.peak_torque);
 }
 
+/// The stable compliant-touchdown gaits of docs/RESULTS.md ("A stable gait with a compliant
+/// touchdown"), re-evaluated from their files with the contact checks on: each is a fixed
+/// point, its spectral radius is the design's bound 0.98 (the real energy eigenvalue), every
+/// torque stays within the thesis's 100 N m, both legs' vertical GRF has two humps, and the
+/// metrics are the recorded ones (to the FD Jacobian's ~1e-6 for ρ, to rounding otherwise).
+#[test]
+fn the_recorded_compliant_gaits_are_periodic_physical_and_stable() {
+    use gaitlab_fit::biped::TouchdownModel;
+    use gaitlab_fit::gait::{Gait, evaluate_frozen};
+    use gaitlab_fit::poincare::NewtonOptions;
+    // file, speed m/s, step m, cadence steps/min, stance %
+    for (file, speed, step, cadence, stance) in [
+        (
+            "stable_compliant_096_gait.json",
+            0.9595,
+            0.5168,
+            111.40,
+            61.87,
+        ),
+        (
+            "stable_compliant_0865_gait.json",
+            0.8650,
+            0.4598,
+            112.88,
+            63.79,
+        ),
+    ] {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("../docs/results")
+            .join(file);
+        let g = Gait::load(&path).unwrap();
+        assert_eq!(g.model.touchdown, TouchdownModel::Compliant, "{file}");
+        assert!(g.contact_checks && g.tolerance <= 1e-12, "{file}");
+        let again = evaluate_frozen(
+            g.model,
+            g.coordination.clone(),
+            g.fixed_point,
+            g.run_options(),
+            &NewtonOptions::default(),
+        )
+        .unwrap();
+        assert!(
+            again.fixed_point_residual <= 1e-9,
+            "{file}: {}",
+            again.fixed_point_residual
+        );
+        assert!(
+            (again.spectral_radius - 0.98).abs() < 1e-4,
+            "{file}: {}",
+            again.spectral_radius
+        );
+        let m = &again.metrics;
+        let near = |what: &str, got: f64, want: f64, tol: f64| {
+            assert!((got - want).abs() < tol, "{file}: {what} {got} vs {want}")
+        };
+        near("speed", m.speed_m_s, speed, 5e-4);
+        near("step", m.step_length_m, step, 5e-4);
+        near("cadence", m.cadence_steps_min, cadence, 0.05);
+        near("stance", m.stance_pct, stance, 0.05);
+        assert!(m.peak_torque.max() <= 100.0, "{file}: {:?}", m.peak_torque);
+        assert_eq!(
+            (
+                m.vertical_grf_peaks_assisted,
+                m.vertical_grf_peaks_unassisted
+            ),
+            (2, 2),
+            "{file}"
+        );
+    }
+}
+
 /// `touchdown_phase_s` is the swing pattern's phase at touchdown: on a frozen gait's own cycle
 /// the outputs are identically zero (y = ẏ = 0 at each swing start, exact input–output
 /// linearisation), so the assisted knee row at that phase must give the knee angle the step

@@ -125,6 +125,12 @@ pub struct DesignSettings {
     /// design phase from the default guess converges with them; with this on it stalls 3 cm
     /// short of the step length, docs/RESULTS.md). The stable gaits found so far land this way.
     pub min_landing_force_bw: Option<f64>,
+    /// Relative margin inside the compliant touchdown's impulse allowance
+    /// (`COMPLIANT_SLIP_BW_S`): the design asks for |impulse| ≤ (1 − margin) × allowance, so
+    /// that a constraint active at the optimum still passes the simulator's check after the
+    /// polish moves the fixed point (the design accepts violations up to 1e-6). 0: the
+    /// allowance itself. Used only with `touchdown = "compliant"`.
+    pub compliant_impulse_margin: f64,
     /// Largest |u| of any joint [N m].
     pub max_torque_nm: f64,
     /// Largest assisted knee flexion [deg] and hip flexion (thigh ahead of vertical) [deg]:
@@ -176,6 +182,7 @@ impl Default for DesignSettings {
             min_landing_rdd_m_s2: 1.0,
             min_landing_rd_m_s: 0.02,
             min_landing_force_bw: None,
+            compliant_impulse_margin: 0.0,
             max_torque_nm: 100.0,
             max_knee_deg: 75.0,
             max_hip_deg: 40.0,
@@ -478,7 +485,7 @@ impl GaitDesign {
         // one (impulse across the leg only, which no cone holds) below the sole's allowance.
         let imp_fric = |i: [f64; 2]| {
             if compliant {
-                let lim = COMPLIANT_SLIP_BW_S * bw;
+                let lim = COMPLIANT_SLIP_BW_S * bw * (1.0 - s.compliant_impulse_margin);
                 (lim * lim - (i[0] * i[0] + i[1] * i[1])) / (lim * lim)
             } else {
                 (mu * i[1] - i[0].abs()) / (bw * 0.01)

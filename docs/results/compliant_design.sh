@@ -1,0 +1,57 @@
+#!/usr/bin/env bash
+# How docs/results/stable_compliant_gait.json was found (docs/RESULTS.md, "A stable gait with
+# a compliant touchdown"). Development probes of gaitlab-fit (fit/examples/), run in order;
+# each stage starts from the last one's design vector. Takes about 15 min on 2 cores.
+#
+#   1. the D-SLIP walker's fixed point (k 20 kN/m, α0 71°, 800 J) as a biped with a compliant
+#      touchdown and light legs, continued to Table 1's leg masses (slip_homotopy);
+#   2. the nested design without the stability bound, the assisted foot's clearance bound
+#      raised from −3 cm to the default +1 cm (|u| ≤ 260 N m);
+#   3. with ρ ≤ 0.98 (gains ε 0.07, Kd 1), the torque bound lowered from 220 to 100 N m;
+#   4. the speed target lowered to Table 2's 0.865 m/s without the stability bound (with it,
+#      not even a 0.0045 m/s step is taken: the line search stalls), then ρ ≤ 1 and ρ ≤ 0.98
+#      imposed again.
+# The gaits: $OUT/3_torque_100.gait.json (docs/results/stable_compliant_096_gait.json) and
+# $OUT/5_stable_0.02.gait.json (docs/results/stable_compliant_0865_gait.json), provenance
+# added by hand.
+# A stage whose SQP cannot run leaves the previous design vector in place.
+set -euo pipefail
+cd "$(dirname "$0")/../.."
+out=${OUT:-/tmp/compliant_design}
+mkdir -p "$out"
+cargo build --release -p gaitlab-fit --example slip_homotopy --example design_nested
+bin=target/release/examples
+
+# Stage 1 made docs/results/compliant_start_096.json (gains then set to ε 0.07, Kd 1); it is
+# re-run here for its log, but the chain starts from the committed file: the SQP's path is
+# sensitive to the last digits of its start, and a regenerated start ends elsewhere.
+DTHF=-0.02 ALPHA=71 E=800 KNEE=1.5,0.5,0 TARGET=0.9595 N=50 MU0=0.02 \
+  "$bin/slip_homotopy" > "$out/1_homotopy.log"
+from=docs/results/compliant_start_096.json
+
+stage() { # name settings-toml extra-env...
+  local name=$1 toml=$2
+  shift 2
+  printf '%b' "$toml" > "$out/$name.toml"
+  if env FROM="$from" COMPLIANT=1 EPS=0.07 KD=1 SETTINGS="$out/$name.toml" STEP=none "$@" \
+    "$bin/design_nested" > "$out/$name.log" 2>&1; then
+    cp /tmp/nested_z.json "$out/$name.z.json"
+    from="$out/$name.z.json"
+    [[ -f /tmp/nested_gait.json ]] && cp /tmp/nested_gait.json "$out/$name.gait.json"
+  fi
+  rm -f /tmp/nested_gait.json
+  echo "$name: $(grep -h '^status' "$out/$name.log" || echo 'did not run') $(grep -h '^polished' "$out/$name.log" | cut -c1-30)"
+}
+
+for c in -0.03 -0.02 -0.01 0.0 0.01; do
+  stage "2_clearance_$c" "speed_m_s = 0.9595\nmax_torque_nm = 260.0\nmin_clearance_m = $c\n" ITER=40
+done
+for u in 220 180 150 120 100; do
+  stage "3_torque_$u" "speed_m_s = 0.9595\nmax_torque_nm = $u\ncompliant_impulse_margin = 0.001\nstability_measure = \"spectral_radius\"\nstability_margin = 0.02\n" EIG=1 STAB=1 ITER=60
+done
+for v in 0.93 0.90 0.88 0.865; do
+  stage "4_speed_$v" "speed_m_s = $v\nmax_torque_nm = 100.0\ncompliant_impulse_margin = 0.001\n" ITER=60
+done
+for m in 0.0 0.02; do
+  stage "5_stable_$m" "speed_m_s = 0.865\nmax_torque_nm = 100.0\ncompliant_impulse_margin = 0.001\nstability_measure = \"spectral_radius\"\nstability_margin = $m\n" EIG=1 STAB=1 ITER=60
+done
