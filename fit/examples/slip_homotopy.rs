@@ -37,6 +37,30 @@ fn model(mu: f64) -> BipedParams {
     }
 }
 
+/// One line: spectrum, metrics, peak torques, GRF humps.
+fn describe(g: &gaitlab_fit::gait::Gait) -> String {
+    let m = &g.metrics;
+    let u = &m.peak_torque;
+    format!(
+        "rho {:.4} eig {:.4?} x {:.4?} speed {:.4} step {:.4}/{:.4} cad {:.2} stance {:.1} hip {:.1} knee {:.1} u [{:.0}, {:.0}, {:.0}] humps {}/{}",
+        g.spectral_radius,
+        g.eigenvalues,
+        g.fixed_point,
+        m.speed_m_s,
+        m.step_length_assisted_m,
+        m.step_length_unassisted_m,
+        m.cadence_steps_min,
+        m.stance_pct,
+        m.peak_hip_deg,
+        m.peak_knee_deg,
+        u.hip_assisted_nm,
+        u.knee_assisted_nm,
+        u.hip_unassisted_nm,
+        m.vertical_grf_peaks_assisted,
+        m.vertical_grf_peaks_unassisted
+    )
+}
+
 fn main() {
     let (k, alpha, e) = (env("K", 20000.0), env("ALPHA", 69.0), env("E", 840.0));
     let w = Dslip::new(DslipParams::anchors(k, alpha));
@@ -119,27 +143,7 @@ fn main() {
                     let x = [z[0], z[1], z[2], z[3]];
                     match solve_gait(model(mu), &c, &x, opts, &NewtonOptions::default()) {
                         Ok(g) => {
-                            let m = &g.metrics;
-                            println!(
-                                "mu {mu:.3} d {:.4} res {res:.1e} rho {:.4} eig {:?} speed {:.4} step {:.4}/{:.4} cad {:.2} stance {:.1} hip {:.1} knee {:.1} u {:?} humps {:?}/{:?}",
-                                z[4],
-                                g.spectral_radius,
-                                g.eigenvalues,
-                                m.speed_m_s,
-                                m.step_length_assisted_m,
-                                m.step_length_unassisted_m,
-                                m.cadence_steps_min,
-                                m.stance_pct,
-                                m.peak_hip_deg,
-                                m.peak_knee_deg,
-                                [
-                                    m.peak_torque.hip_assisted_nm.round(),
-                                    m.peak_torque.knee_assisted_nm.round(),
-                                    m.peak_torque.hip_unassisted_nm.round()
-                                ],
-                                m.vertical_grf_peaks_assisted,
-                                m.vertical_grf_peaks_unassisted
-                            );
+                            println!("mu {mu:.3} d {:.4} res {res:.1e} {}", z[4], describe(&g));
                             std::fs::write(format!("/tmp/slip_v_mu{i}.json"), g.to_json()).unwrap();
                         }
                         Err(e) => println!("mu {mu:.3} d {:.4} gait fail {e}", z[4]),
@@ -166,26 +170,10 @@ fn main() {
             &NewtonOptions::default(),
         ) {
             Ok(g) => {
-                let m = &g.metrics;
                 println!(
-                    "mu {mu:.3} rho {:.4} res {:.1e} x {:.4?} speed {:.4} step {:.4}/{:.4} cad {:.2} stance {:.1} hip {:.1} knee {:.1} u {:?} humps {:?}/{:?}",
-                    g.spectral_radius,
+                    "mu {mu:.3} res {:.1e} {}",
                     g.fixed_point_residual,
-                    g.fixed_point,
-                    m.speed_m_s,
-                    m.step_length_assisted_m,
-                    m.step_length_unassisted_m,
-                    m.cadence_steps_min,
-                    m.stance_pct,
-                    m.peak_hip_deg,
-                    m.peak_knee_deg,
-                    [
-                        m.peak_torque.hip_assisted_nm.round(),
-                        m.peak_torque.knee_assisted_nm.round(),
-                        m.peak_torque.hip_unassisted_nm.round()
-                    ],
-                    m.vertical_grf_peaks_assisted,
-                    m.vertical_grf_peaks_unassisted
+                    describe(&g)
                 );
                 x = g.fixed_point;
                 std::fs::write(format!("/tmp/slip_mu{i}.json"), g.to_json()).unwrap();

@@ -174,18 +174,15 @@ fn the_reduced_problem_evaluates_at_a_true_fixed_point_whatever_its_anchor() {
     assert!((a.f - b.f).abs() < 1e-9 * a.f.abs());
 }
 
-/// The stable gait of docs/RESULTS.md (docs/results/stable_0633_gait.json), checked from the
-/// file alone: its fixed point re-evaluated with the physical contact checks on is periodic
-/// and its frozen controller's Poincaré map contracts. Every number asserted here is the one
-/// RESULTS.md reports.
-#[test]
-fn the_recorded_stable_gait_is_periodic_physical_and_stable() {
+/// A recorded gait of docs/results and the same gait evaluated again from its file (fixed
+/// point, spectrum and metrics recomputed with its own run options).
+fn reevaluated(file: &str) -> (gaitlab_fit::gait::Gait, gaitlab_fit::gait::Gait) {
     use gaitlab_fit::gait::{Gait, evaluate_frozen};
     use gaitlab_fit::poincare::NewtonOptions;
     let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../docs/results/stable_0633_gait.json");
+        .join("../docs/results")
+        .join(file);
     let g = Gait::load(&path).unwrap();
-    assert!(g.contact_checks && g.tolerance <= 1e-12);
     let again = evaluate_frozen(
         g.model,
         g.coordination.clone(),
@@ -194,6 +191,17 @@ fn the_recorded_stable_gait_is_periodic_physical_and_stable() {
         &NewtonOptions::default(),
     )
     .unwrap();
+    (g, again)
+}
+
+/// The stable gait of docs/RESULTS.md (docs/results/stable_0633_gait.json), checked from the
+/// file alone: its fixed point re-evaluated with the physical contact checks on is periodic
+/// and its frozen controller's Poincaré map contracts. Every number asserted here is the one
+/// RESULTS.md reports.
+#[test]
+fn the_recorded_stable_gait_is_periodic_physical_and_stable() {
+    let (g, again) = reevaluated("stable_0633_gait.json");
+    assert!(g.contact_checks && g.tolerance <= 1e-12);
     assert!(
         again.fixed_point_residual <= 1e-9,
         "{}",
@@ -228,8 +236,6 @@ fn the_recorded_stable_gait_is_periodic_physical_and_stable() {
 #[test]
 fn the_recorded_compliant_gaits_are_periodic_physical_and_stable() {
     use gaitlab_fit::biped::TouchdownModel;
-    use gaitlab_fit::gait::{Gait, evaluate_frozen};
-    use gaitlab_fit::poincare::NewtonOptions;
     // file, speed m/s, step m, cadence steps/min, stance %
     for (file, speed, step, cadence, stance) in [
         (
@@ -247,20 +253,9 @@ fn the_recorded_compliant_gaits_are_periodic_physical_and_stable() {
             63.79,
         ),
     ] {
-        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
-            .join("../docs/results")
-            .join(file);
-        let g = Gait::load(&path).unwrap();
+        let (g, again) = reevaluated(file);
         assert_eq!(g.model.touchdown, TouchdownModel::Compliant, "{file}");
         assert!(g.contact_checks && g.tolerance <= 1e-12, "{file}");
-        let again = evaluate_frozen(
-            g.model,
-            g.coordination.clone(),
-            g.fixed_point,
-            g.run_options(),
-            &NewtonOptions::default(),
-        )
-        .unwrap();
         assert!(
             again.fixed_point_residual <= 1e-9,
             "{file}: {}",
