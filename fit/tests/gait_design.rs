@@ -5,8 +5,8 @@
 use gaitlab_fit::biped::{BipedParams, PhaseName};
 use gaitlab_fit::control::{Coordination, Gains};
 use gaitlab_fit::gait::design::{
-    DesignError, DesignSettings, GaitDesign, decode, default_guess, design, encode, ks_max, ks_min,
-    reference_guess, spectral_bound,
+    DesignError, DesignSettings, GaitDesign, constraint_names, decode, default_guess, design,
+    encode, ks_max, ks_min, reference_guess, spectral_bound,
 };
 use gaitlab_fit::gait::solve::cycle;
 use gaitlab_fit::optim::sqp::Start;
@@ -42,6 +42,48 @@ fn encode_and_decode_are_inverse_on_the_free_coefficients() {
     let (c, x) = decode(&z, Gains::default());
     assert_eq!(encode(&c, &x), z);
     assert_eq!(x, Coordination::REFERENCE_SECTION);
+}
+
+fn names_with_knee_bound() -> usize {
+    let s = DesignSettings {
+        min_knee_deg: Some(1.0),
+        ..DesignSettings::default()
+    };
+    constraint_names(&s).1.len()
+}
+
+/// `min_knee_deg` adds one row, "least peak knee flexion" = (lower bound of the peak knee
+/// flexion − min) / 10, last among the inequalities: at one point two bounds 80° apart give
+/// rows exactly 8 apart, and the lower bound sits below the gait's measured peak knee by at
+/// most the KS aggregate's ln(n)/5 (n samples of the cycle), here ≤ 1.6°.
+#[test]
+fn a_knee_flexion_bound_adds_one_row_with_its_value() {
+    let z = default_guess();
+    let row = |k: f64| {
+        let p = GaitDesign::new(
+            BipedParams::default(),
+            Gains::default(),
+            DesignSettings {
+                min_knee_deg: Some(k),
+                ..DesignSettings::default()
+            },
+        );
+        let (_, names) = constraint_names(&p.settings);
+        assert_eq!(names.last(), Some(&"least peak knee flexion"));
+        let pt = p.point(&z).unwrap();
+        assert_eq!(pt.value.ineq.len(), names.len());
+        let m = gaitlab_fit::gait::cycle_metrics(&pt.run.samples, &pt.run.steps).unwrap();
+        (*pt.value.ineq.last().unwrap(), m.peak_knee_deg)
+    };
+    let ((lo, peak), (hi, _)) = (row(10.0), row(90.0));
+    assert!(((lo - hi) - 8.0).abs() < 1e-12, "{lo} {hi}");
+    let lower = 10.0 * lo + 10.0;
+    assert!(
+        lower <= peak && peak - lower < 1.6,
+        "lower {lower} peak {peak}"
+    );
+    let (_, without) = constraint_names(&DesignSettings::default());
+    assert_eq!(names_with_knee_bound(), without.len() + 1);
 }
 
 #[test]

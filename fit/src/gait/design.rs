@@ -138,6 +138,11 @@ pub struct DesignSettings {
     /// optimiser folds the knee past 100° to clear the ground with a short, quick swing.
     pub max_knee_deg: f64,
     pub max_hip_deg: f64,
+    /// Least peak assisted knee flexion over the cycle [deg]; `None`: no lower bound. The
+    /// actuation cost flexes the knee only as far as the swing foot's clearance needs (33.5°
+    /// on the compliant gait of docs/RESULTS.md against Table 2's 62.2°); a nominal gait for
+    /// gait training asks for a human swing, and stiff-knee gait is what such training treats.
+    pub min_knee_deg: Option<f64>,
     /// Largest difference between the assisted and the unassisted step [m] (Table 2 has
     /// one step length; without this the optimiser trades one long step for one short).
     pub max_step_asymmetry_m: f64,
@@ -185,6 +190,7 @@ impl Default for DesignSettings {
             compliant_impulse_margin: 0.0,
             max_torque_nm: 100.0,
             max_knee_deg: 75.0,
+            min_knee_deg: None,
             max_hip_deg: 40.0,
             max_step_asymmetry_m: 0.05,
             tolerance: 1e-11,
@@ -283,6 +289,10 @@ pub fn constraint_names(s: &DesignSettings) -> (Vec<&'static str>, Vec<&'static 
         "peak knee flexion",
         "peak hip flexion",
     ];
+    let mut ineq = ineq;
+    if s.min_knee_deg.is_some() {
+        ineq.push("least peak knee flexion");
+    }
     (eq, ineq)
 }
 
@@ -511,7 +521,7 @@ impl GaitDesign {
                 }
             }
         };
-        let ineq = vec![
+        let mut ineq = vec![
             if self.stability {
                 1.0 - s.stability_margin
             } else {
@@ -537,6 +547,12 @@ impl GaitDesign {
             (s.max_knee_deg - peak_knee_deg) / 10.0,
             (s.max_hip_deg - peak_hip_deg) / 10.0,
         ];
+        if let Some(k) = s.min_knee_deg {
+            // the KS aggregate is within ln(n)/5 above the true peak: subtract that so the
+            // row bounds the true peak from below
+            let lower = peak_knee_deg - (cyc.len() as f64).ln() / 5.0;
+            ineq.push((lower - k) / 10.0);
+        }
         let value = Evaluation {
             f: COST_SCALE * cycle_cost(&r),
             eq,
