@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
-# How docs/results/stable_compliant_gait.json was found (docs/RESULTS.md, "A stable gait with
-# a compliant touchdown"). Development probes of gaitlab-fit (fit/examples/), run in order;
-# each stage starts from the last one's design vector. Takes 11 min on 2 cores (docs/PERFORMANCE.md).
+# How docs/results/stable_compliant_096_gait.json and stable_compliant_0865_gait.json were
+# found (docs/RESULTS.md, "A stable gait with a compliant touchdown"). Development probes of
+# gaitlab-fit (fit/examples/), run in order; each stage starts from the last one's design
+# vector. Takes 11 min on 2 cores (docs/PERFORMANCE.md).
 #
 #   1. the D-SLIP walker's fixed point (k 20 kN/m, α0 71°, 800 J) as a biped with a compliant
 #      touchdown and light legs, continued to Table 1's leg masses (slip_homotopy);

@@ -44,14 +44,6 @@ fn encode_and_decode_are_inverse_on_the_free_coefficients() {
     assert_eq!(x, Coordination::REFERENCE_SECTION);
 }
 
-fn names_with_knee_bound() -> usize {
-    let s = DesignSettings {
-        min_knee_deg: Some(1.0),
-        ..DesignSettings::default()
-    };
-    constraint_names(&s).1.len()
-}
-
 /// `min_knee_deg` adds one row, "least peak knee flexion" = (lower bound of the peak knee
 /// flexion − min) / 10, last among the inequalities: at one point two bounds 80° apart give
 /// rows exactly 8 apart, and the lower bound sits below the gait's measured peak knee by at
@@ -83,7 +75,11 @@ fn a_knee_flexion_bound_adds_one_row_with_its_value() {
         "lower {lower} peak {peak}"
     );
     let (_, without) = constraint_names(&DesignSettings::default());
-    assert_eq!(names_with_knee_bound(), without.len() + 1);
+    let with = DesignSettings {
+        min_knee_deg: Some(1.0),
+        ..DesignSettings::default()
+    };
+    assert_eq!(constraint_names(&with).1.len(), without.len() + 1);
 }
 
 #[test]

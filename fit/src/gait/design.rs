@@ -267,7 +267,7 @@ pub fn constraint_names(s: &DesignSettings) -> (Vec<&'static str>, Vec<&'static 
     if s.step_length_m.is_some() {
         eq.push("step length");
     }
-    let ineq = vec![
+    let mut ineq = vec![
         "spectral radius",
         "min GRF assisted",
         "min GRF unassisted",
@@ -289,7 +289,6 @@ pub fn constraint_names(s: &DesignSettings) -> (Vec<&'static str>, Vec<&'static 
         "peak knee flexion",
         "peak hip flexion",
     ];
-    let mut ineq = ineq;
     if s.min_knee_deg.is_some() {
         ineq.push("least peak knee flexion");
     }
@@ -299,6 +298,9 @@ pub fn constraint_names(s: &DesignSettings) -> (Vec<&'static str>, Vec<&'static 
 /// Samples per phase for the design's cycle functions (equal fractions of each phase, so they
 /// move smoothly with z; see `RunOptions::samples_per_phase`).
 pub const SAMPLES_PER_PHASE: usize = 60;
+
+/// Sharpness [1/deg] of the KS aggregates of joint angles over a cycle.
+const ANGLE_KS_PER_DEG: f64 = 5.0;
 
 /// Scale of the cost (N² m s): keeps f of order 1 for the SQP's tolerances.
 const COST_SCALE: f64 = 1e-4;
@@ -407,13 +409,17 @@ impl GaitDesign {
         let bw = self.model.body_weight();
         let mu = self.model.friction_mu;
         let cyc: Vec<_> = r.samples.iter().filter(|p| p.step < 2).collect();
-        // KS sharpness 5/deg: ≤ ln(n)/5 ≈ 1.3° conservative. Angles as metrics.rs defines them.
+        // KS sharpness per degree: ≤ ln(n)/k ≈ 1.3° conservative. Angles as metrics.rs
+        // defines them.
         let peak_knee_deg = ks_max(
             cyc.iter()
                 .map(|p| (p.phi_shank_rad - p.phi_thigh_rad).to_degrees()),
-            5.0,
+            ANGLE_KS_PER_DEG,
         );
-        let peak_hip_deg = ks_max(cyc.iter().map(|p| (-p.phi_thigh_rad).to_degrees()), 5.0);
+        let peak_hip_deg = ks_max(
+            cyc.iter().map(|p| (-p.phi_thigh_rad).to_degrees()),
+            ANGLE_KS_PER_DEG,
+        );
         // KS sharpness: 1/N m for torques (≤ ln(n) ≈ 7 N m conservative), 100/BW for forces,
         // 2000/m for clearance (≤ 3.5 mm).
         let peak_u = [
@@ -548,9 +554,9 @@ impl GaitDesign {
             (s.max_hip_deg - peak_hip_deg) / 10.0,
         ];
         if let Some(k) = s.min_knee_deg {
-            // the KS aggregate is within ln(n)/5 above the true peak: subtract that so the
+            // the KS aggregate is within ln(n)/k above the true peak: subtract that so the
             // row bounds the true peak from below
-            let lower = peak_knee_deg - (cyc.len() as f64).ln() / 5.0;
+            let lower = peak_knee_deg - (cyc.len() as f64).ln() / ANGLE_KS_PER_DEG;
             ineq.push((lower - k) / 10.0);
         }
         let value = Evaluation {
