@@ -2,7 +2,7 @@
 //!
 //! Each subcommand lives in `commands/`; this file only parses arguments and maps outcomes to
 //! exit codes (docs/outputs.md): 0 success, 1 usage or input error, 2 some sessions failed in a
-//! batch, 3 the command is not available in this build.
+//! batch (or a design or fit found no feasible gait).
 //!
 //! The CLI holds no science: it calls the library crates and writes what they return.
 
@@ -50,7 +50,7 @@ enum Command {
     /// Run the thesis's gait-stabilisation and speed-modulation scenarios.
     Scenario(commands::scenario::ScenarioArgs),
     /// Fit the walking model to a subject's session.
-    Fit(commands::NotBuiltArgs),
+    Fit(commands::fit::FitArgs),
     /// Export fitted controller parameters for a gait-training robot.
     Export(commands::export::ExportArgs),
     /// Regenerate the bundled synthetic sample sessions (byte-identical to the committed ones),
@@ -90,9 +90,9 @@ fn main() -> ExitCode {
         Command::Simulate(args) => commands::simulate::run(&args),
         Command::Gait(args) => commands::gait::run(&args),
         Command::Scenario(args) => commands::scenario::run(&args),
+        Command::Fit(args) => commands::fit::run(&args),
         Command::Export(args) => commands::export::run(&args),
         Command::SampleData(args) => commands::sample_data::run(&args),
-        _ => Err(commands::Failure::NotBuilt(command_name)),
     };
     match outcome {
         Ok(commands::Outcome::AllOk) => ExitCode::SUCCESS,

@@ -1,4 +1,4 @@
-//! Every subcommand answers `--help`; commands not built yet say so and exit 3.
+//! Every subcommand answers `--help`; an unknown one is a usage error.
 //! (Having an integration test here also makes `cargo test --workspace` build the real
 //! `gaitlab` binary, which the end-to-end tests in `tests/` run.)
 
@@ -28,29 +28,6 @@ fn every_subcommand_has_help() {
         assert!(out.status.success(), "{c} --help failed");
         let text = String::from_utf8_lossy(&out.stdout);
         assert!(text.contains("Usage: gaitlab"), "{c} --help: {text}");
-    }
-}
-
-/// Commands in the interface that are not built yet.
-const UNBUILT: &[&str] = &["fit"];
-
-#[test]
-fn unbuilt_commands_say_so_and_exit_3() {
-    for &c in UNBUILT {
-        let out = Command::new(env!("CARGO_BIN_EXE_gaitlab"))
-            .args([c, "x"])
-            .output()
-            .unwrap();
-        assert_eq!(out.status.code(), Some(3), "{c}");
-        let err = String::from_utf8_lossy(&out.stderr);
-        assert!(
-            err.contains("not available in this build") && err.contains("nothing was done"),
-            "{c}: {err}"
-        );
-        assert!(
-            out.stdout.is_empty(),
-            "{c} printed results it does not have"
-        );
     }
 }
 

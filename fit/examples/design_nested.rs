@@ -51,13 +51,26 @@ fn main() {
         }
         Err(_) => default_guess(),
     };
+    // a gait.json's own model (MODEL_TABLE1=1: Table 1's), else Table 1's
+    let own_model = std::env::var("FROM")
+        .ok()
+        .filter(|f| f.ends_with(".json"))
+        .and_then(|f| {
+            gaitlab_fit::gait::Gait::load(std::path::Path::new(&f))
+                .ok()
+                .map(|g| g.model)
+        });
+    let base = match own_model {
+        Some(m) if std::env::var_os("MODEL_TABLE1").is_none() => m,
+        _ => BipedParams::default(),
+    };
     let model = BipedParams {
         touchdown: if std::env::var_os("COMPLIANT").is_some() {
             gaitlab_fit::biped::TouchdownModel::Compliant
         } else {
             gaitlab_fit::biped::TouchdownModel::Rigid
         },
-        ..BipedParams::default()
+        ..base
     };
     let gains = match std::env::var("FROM") {
         Ok(f) if f.ends_with(".json") => gaitlab_fit::gait::Gait::load(std::path::Path::new(&f))

@@ -180,3 +180,47 @@ fn results_are_deterministic_and_warm_starts_are_cheaper() {
     assert_eq!(warm.status, SqpStatus::Converged);
     assert!(warm.log.len() <= 2, "{}", warm.log.len());
 }
+
+/// min (x − 1)², evaluable only at x ≤ 0 and within 1e-6 of x = 1: the first step (d = 1, the
+/// step bound, to the QP's accuracy) lands on that island, and both differences from there
+/// (h = 1e-4) leave it.
+struct IsolatedOptimum;
+impl Problem for IsolatedOptimum {
+    fn dim(&self) -> usize {
+        1
+    }
+    fn eval(&self, x: &[f64]) -> Result<Evaluation, NotEvaluable> {
+        if x[0] <= 0.0 || (x[0] - 1.0).abs() <= 1e-6 {
+            Ok(Evaluation {
+                f: (x[0] - 1.0).powi(2),
+                eq: vec![],
+                ineq: vec![],
+            })
+        } else {
+            Err(NotEvaluable("outside the domain".into()))
+        }
+    }
+}
+
+#[test]
+fn a_gradient_that_cannot_be_formed_ends_the_solve_at_the_accepted_iterate() {
+    let s = SqpSettings {
+        max_step: 1.0,
+        fd_step: 1e-4,
+        ..SqpSettings::default()
+    };
+    let r = solve(
+        &IsolatedOptimum,
+        &Start {
+            x: vec![0.0],
+            ..Start::default()
+        },
+        &s,
+        &|_| {},
+    )
+    .expect("the solve returns its last accepted iterate");
+    assert_eq!(r.status, SqpStatus::GradientFailed);
+    // the accepted point and its own value, not the start's
+    assert!((r.x[0] - 1.0).abs() <= 1e-6, "{:?}", r.x);
+    assert_eq!(r.value.f, (r.x[0] - 1.0).powi(2));
+}

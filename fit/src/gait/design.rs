@@ -323,6 +323,58 @@ pub struct GaitDesign {
     pub settings: DesignSettings,
     /// Whether NEC2 is imposed (phase 2 of [`design`]); off, its row is a constant.
     pub stability: bool,
+    /// `None`: the thesis's cost (eq. 55). `Some`: the subject fit's weighted least squares
+    /// ([`Tracking`]) plus a weighted eq. 55.
+    pub tracking: Option<Tracking>,
+}
+
+/// The subject fit's cost (issue #3, docs/subject-fit.md "Model fit"): how far the gait's
+/// coordination patterns lie from a subject's measured curves, and its stance from theirs.
+///
+/// f = Σ_rows w_joint · mean_i (b(s(θ_i)) − y_i)² / (1°)² + w_stance · (stance − target)² / (1 %)²
+///   + w_effort · eq. 55 (scaled as the design's cost),
+///
+/// with b the row as the controller runs it on the cycle (α_0, α_1 and θ_s matched at the
+/// swing start, `freeze_run`) and s(θ) its own normalised phase: the patterns *are* the joint
+/// angles against θ on the orbit (the output error is zero there), so this is the residual of
+/// the curves against θ itself, whatever range of θ each swing walks.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Tracking {
+    /// Per controlled row — assisted hip, assisted knee, unassisted hip (the model's
+    /// coordinates: q3, q4, φ_U − φ_A) — the measured (θ [rad, the model's sign], y [rad])
+    /// points.
+    pub rows: [(Vec<f64>, Vec<f64>); 3],
+    /// Weight of a row's mean squared residual, per (1°)².
+    pub joint_weight: f64,
+    /// Measured mean stance [% of the cycle] and the weight per (1 %)².
+    pub stance_pct: Option<(f64, f64)>,
+    /// Weight of the design's scaled eq. 55 cost (keeps the torques low where the data leave
+    /// the patterns free).
+    pub effort_weight: f64,
+}
+
+impl Tracking {
+    /// Per row, the RMS [deg] of the patterns `c` runs (matched rows) against the measured
+    /// points; `None` for a row whose Bézier is not valid.
+    pub fn rms_deg(&self, c: &Coordination) -> [Option<f64>; 3] {
+        let rows = [(&c.assisted, 0), (&c.assisted, 1), (&c.unassisted, 0)];
+        std::array::from_fn(|k| {
+            let (theta, y) = &self.rows[k];
+            let (pattern, j) = rows[k];
+            let b = crate::control::bezier::Bezier::new(&pattern.coefficients[j])?;
+            let span = pattern.theta_end_rad - pattern.theta_start_rad;
+            if theta.is_empty() || span == 0.0 {
+                return None;
+            }
+            let ms = theta
+                .iter()
+                .zip(y)
+                .map(|(t, y)| (b.eval((t - pattern.theta_start_rad) / span).0 - y).powi(2))
+                .sum::<f64>()
+                / theta.len() as f64;
+            Some(ms.sqrt().to_degrees())
+        })
+    }
 }
 
 impl GaitDesign {
@@ -333,6 +385,7 @@ impl GaitDesign {
             gains,
             settings,
             stability: false,
+            tracking: None,
         }
     }
 
@@ -559,11 +612,25 @@ impl GaitDesign {
             let lower = peak_knee_deg - (cyc.len() as f64).ln() / ANGLE_KS_PER_DEG;
             ineq.push((lower - k) / 10.0);
         }
-        let value = Evaluation {
-            f: COST_SCALE * cycle_cost(&r),
-            eq,
-            ineq,
+        let f = match &self.tracking {
+            None => COST_SCALE * cycle_cost(&r),
+            Some(tr) => {
+                let Some(Controller::Coordination(ran)) = freeze_run(&c, &r) else {
+                    return Err(NotEvaluable("no swing patterns recorded".into()));
+                };
+                let mut f = tr.effort_weight * COST_SCALE * cycle_cost(&r);
+                for rms in tr.rms_deg(&ran) {
+                    let rms = rms.ok_or_else(|| NotEvaluable("a pattern row is invalid".into()))?;
+                    f += tr.joint_weight * rms * rms;
+                }
+                if let Some((target, w)) = tr.stance_pct {
+                    let [sa, su] = super::metrics::stance_pcts(&a, &u);
+                    f += w * (0.5 * (sa + su) - target).powi(2);
+                }
+                f
+            }
         };
+        let value = Evaluation { f, eq, ineq };
         Ok(DesignPoint {
             value,
             section: x,

@@ -64,6 +64,16 @@ pub struct GaitMetrics {
     pub vertical_grf_peaks_unassisted: usize,
 }
 
+/// Stance of the assisted and the unassisted leg over the cycle of steps `a` (assisted swing)
+/// and `u` [% of the cycle]: the cycle minus the leg's swing (its step without the double
+/// stance after it).
+pub fn stance_pcts(a: &StepRecord, u: &StepRecord) -> [f64; 2] {
+    let t = a.step_time_s + u.step_time_s;
+    let swing_a = a.step_time_s - a.double_stance_s;
+    let swing_u = u.step_time_s - u.double_stance_s;
+    [100.0 * (t - swing_a) / t, 100.0 * (t - swing_u) / t]
+}
+
 /// Metrics of the first two steps of a run recorded with samples. `None` when the run has
 /// fewer than two steps or no samples.
 pub fn cycle_metrics(samples: &[Sample], steps: &[StepRecord]) -> Option<GaitMetrics> {
@@ -73,10 +83,7 @@ pub fn cycle_metrics(samples: &[Sample], steps: &[StepRecord]) -> Option<GaitMet
         return None;
     }
     let t = a.step_time_s + u.step_time_s;
-    let swing_a = a.step_time_s - a.double_stance_s;
-    let swing_u = u.step_time_s - u.double_stance_s;
-    let stance_a = 100.0 * (t - swing_a) / t;
-    let stance_u = 100.0 * (t - swing_u) / t;
+    let [stance_a, stance_u] = stance_pcts(a, u);
     let dx = a.speed_m_s * a.step_time_s + u.speed_m_s * u.step_time_s;
     let mut m = GaitMetrics {
         speed_m_s: dx / t,

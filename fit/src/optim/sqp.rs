@@ -148,6 +148,9 @@ pub enum SqpStatus {
     MaxIterations,
     LineSearchFailed,
     QpFailed,
+    /// The gradient at an accepted iterate could not be formed (a coordinate is not
+    /// evaluable on either side); the result is that iterate.
+    GradientFailed,
 }
 
 /// Where to start: a point, and optionally the Hessian approximation and penalty of an earlier
@@ -621,7 +624,19 @@ pub fn solve<P: Problem>(
         log.push(rec);
 
         p.accept(&x_new);
-        let g_new = grads(&x_new, &e_new, it + 1, &mut evaluations)?;
+        // A coordinate not evaluable on either side of the new iterate (the problem's domain
+        // ends within a finite-difference step) ends the solve there, keeping the progress
+        // made: the accepted point is returned with its values, status `GradientFailed`.
+        let g_new = match grads(&x_new, &e_new, it + 1, &mut evaluations) {
+            Ok(g) => g,
+            Err(SqpError::Gradient { .. }) => {
+                x = x_new;
+                e = e_new;
+                status = SqpStatus::GradientFailed;
+                break;
+            }
+            Err(other) => return Err(other),
+        };
         // Powell-damped BFGS on the Lagrangian with the new multipliers.
         let sv: Vec<f64> = x_new.iter().zip(&x).map(|(a, c)| a - c).collect();
         let gl_new = lagrangian_gradient(&g_new, &lambda_eq, &lambda_ineq);

@@ -292,6 +292,16 @@ pub struct MeasuredSwing {
     pub theta_end_rad: f64,
 }
 
+impl MeasuredSwing {
+    /// θ of each point [rad, the model's sign]: θ_s + s (θ_f − θ_s).
+    pub fn theta_rad(&self) -> Vec<f64> {
+        self.s
+            .iter()
+            .map(|s| self.theta_start_rad + s * (self.theta_end_rad - self.theta_start_rad))
+            .collect()
+    }
+}
+
 /// Both swings of a subject's trial.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct MeasuredCoordination {

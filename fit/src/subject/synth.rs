@@ -149,6 +149,17 @@ fn leg_points(s: &Sample, assisted: bool, thigh_m: f64, shank_m: f64) -> [[f64; 
     [hip, knee_on_leg_line(hip, foot, thigh_m, shank_m), foot]
 }
 
+/// Hip flexion and knee flexion [deg] of one leg as the lab measures them from its markers
+/// (docs/conventions.md: thigh from the downward vertical, knee ahead positive; knee flexion
+/// = thigh − shank angle), with the leg drawn as the model session draws it
+/// ([`knee_on_leg_line`] for a SLIP leg): what `process` reads from a model session.
+pub fn lab_leg_angles_deg(s: &Sample, assisted: bool, thigh_m: f64, shank_m: f64) -> (f64, f64) {
+    let [hip, knee, foot] = leg_points(s, assisted, thigh_m, shank_m);
+    let thigh = (knee[0] - hip[0]).atan2(hip[1] - knee[1]);
+    let shank = (foot[0] - knee[0]).atan2(knee[1] - foot[1]);
+    (thigh.to_degrees(), (thigh - shank).to_degrees())
+}
+
 /// The knee of a thigh and shank spanning hip → foot, bent forward: a SLIP leg of length r is
 /// read as the two-link leg with that hip–foot distance (the thesis's map Γ at touchdown), so
 /// the knee marker is continuous when a bent leg lands and a compressed stance leg shows knee
@@ -348,9 +359,12 @@ pub fn model_session_config(spec: &ModelSessionSpec, file: PathBuf) -> SessionCo
             age_years: None,
             sex: None,
             pushoff_side: spec.pushoff_side,
+            // No shank: the model's runs from the knee to the ground, the anatomical one
+            // (knee → ankle) is not in the model, so scaling takes Winter's 0.246 H, which
+            // for a model scaled from this height gives its own shank mass, COM and inertia.
             segment_lengths_m: Some(SegmentLengths {
                 thigh: Some(p.thigh_length_m),
-                shank: Some(p.shank_length_m),
+                shank: None,
                 foot: Some(HEEL_BEHIND_M + TOE_AHEAD_M),
                 leg: Some(p.rest_length_m),
             }),

@@ -1,0 +1,531 @@
+//! Model fit (issue #3 step 3, docs/subject-fit.md "Model fit"): the subject's scaled model
+//! made to walk the subject's Baseline — the gait design's SQP with the subject's speed and
+//! step length as equalities, the measured coordination curves and stance as a weighted least
+//! squares ([`Tracking`]) plus a weighted torque cost, subject to every design constraint and
+//! stability.
+//!
+//! The start: a stable gait of the library ([`LIBRARY`], gaits of docs/results) mapped to the
+//! subject by dynamic similarity (lengths × L, masses × M, time × √L: the same gait in
+//! Froude-scaled units, exact for a geometrically similar model) and continued in the model's
+//! parameters from that similar model to the subject's ([`continue_to_model`]); then, where the
+//! subject walks faster or with longer steps than the start, a speed and step-length
+//! continuation without the stability bound (an unstable orbit's design is better conditioned
+//! in the reduced space, `gait::nested`), and last the design at the subject's targets with it.
+
+use crate::biped::BipedParams;
+use crate::control::Coordination;
+use crate::gait::design::{
+    ConstraintRow, DesignError, DesignSettings, GaitDesign, StabilityMeasure, Tracking, design,
+    encode,
+};
+use crate::gait::{Gait, SolveError, solve_gait};
+use crate::optim::sqp::{IterationRecord, Start};
+use crate::poincare::NewtonOptions;
+use serde::Serialize;
+
+/// The start gaits: (name, gait.json text). Stable compliant-touchdown gaits of Table 1's
+/// model (docs/RESULTS.md).
+pub const LIBRARY: [(&str, &str); 2] = [
+    (
+        "stable_compliant_096",
+        include_str!("../../../docs/results/stable_compliant_096_gait.json"),
+    ),
+    (
+        "stable_compliant_0865",
+        include_str!("../../../docs/results/stable_compliant_0865_gait.json"),
+    ),
+];
+
+/// What the fitted gait must walk: the subject's Baseline.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct FitTargets {
+    /// Mean walking speed (the belt's) [m/s].
+    pub speed_m_s: f64,
+    /// Step length [m]: on a treadmill, speed × step time = 60 · speed / cadence (the lab's
+    /// marker step length is reported beside it, not fitted).
+    pub step_length_m: f64,
+    /// Mean of both sides' stance [% of the cycle].
+    pub stance_pct: f64,
+}
+
+/// Weights and limits of the model fit.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct ModelFitSettings {
+    /// The design's limits (torque, clearance, contact, stability margin …); speed and step
+    /// length are set from the targets.
+    pub design: DesignSettings,
+    /// [`Tracking::joint_weight`].
+    pub joint_weight: f64,
+    /// [`Tracking::stance_pct`]'s weight.
+    pub stance_weight: f64,
+    /// [`Tracking::effort_weight`].
+    pub effort_weight: f64,
+    /// Largest relative change of speed or step length per continuation stage.
+    pub max_stage_change: f64,
+    /// Steps of the parameter continuation from the similar model to the subject's.
+    pub homotopy_steps: usize,
+}
+
+impl Default for ModelFitSettings {
+    fn default() -> Self {
+        Self {
+            design: DesignSettings {
+                stability_measure: StabilityMeasure::SpectralRadius,
+                stability_margin: 0.02,
+                compliant_impulse_margin: 0.001,
+                max_iterations: 60,
+                ..DesignSettings::default()
+            },
+            joint_weight: 1e-3,
+            stance_weight: 1e-3,
+            effort_weight: 0.1,
+            max_stage_change: 0.05,
+            homotopy_steps: 10,
+        }
+    }
+}
+
+/// One SQP stage of the fit.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct FitStage {
+    /// `continuation` or `final`.
+    pub kind: &'static str,
+    pub speed_m_s: f64,
+    pub step_length_m: f64,
+    /// Whether the stability bound was imposed.
+    pub stability: bool,
+    /// SQP iterations (both design phases).
+    pub iterations: usize,
+    /// Largest constraint violation at its end (scaled as in the problem).
+    pub violation: f64,
+    /// Wall time [s].
+    pub seconds: f64,
+}
+
+/// A fitted gait with how it was found.
+#[derive(Debug, Clone)]
+pub struct ModelFit {
+    /// The gait (frozen patterns, fixed point, spectrum, metrics), contact checks on.
+    pub gait: Gait,
+    /// The library gait it started from.
+    pub start: &'static str,
+    /// The start after the parameter continuation: its spectral radius and speed.
+    pub start_spectral_radius: f64,
+    pub start_speed_m_s: f64,
+    pub stages: Vec<FitStage>,
+    /// The final design's constraints (name, value, multiplier).
+    pub constraints: Vec<ConstraintRow>,
+    /// RMS [deg] of the gait's patterns against the measured curves: assisted hip, assisted
+    /// knee, unassisted hip (the model's coordinates).
+    pub coordination_rms_deg: [f64; 3],
+}
+
+/// Why a fit failed.
+#[derive(Debug, thiserror::Error)]
+pub enum ModelFitError {
+    #[error(
+        "model fit: no start: the library gait {start} has no periodic gait under the \
+         subject's parameters (continuation stopped at {reached:.0} % of the way: {why})"
+    )]
+    Start {
+        start: &'static str,
+        reached: f64,
+        why: SolveError,
+    },
+    #[error("model fit: {0}")]
+    Design(#[from] DesignError),
+}
+
+/// `p` with every length × `l`, mass × `m`, inertia × m l², stiffness × m / l (Froude
+/// similarity; gravity, friction and the contact threshold kept).
+pub fn similar_model(p: &BipedParams, l: f64, m: f64) -> BipedParams {
+    BipedParams {
+        hip_mass_kg: p.hip_mass_kg * m,
+        thigh_mass_kg: p.thigh_mass_kg * m,
+        shank_mass_kg: p.shank_mass_kg * m,
+        slip_mass_kg: p.slip_mass_kg * m,
+        thigh_length_m: p.thigh_length_m * l,
+        shank_length_m: p.shank_length_m * l,
+        thigh_com_m: p.thigh_com_m * l,
+        shank_com_m: p.shank_com_m * l,
+        slip_com_m: p.slip_com_m * l,
+        thigh_inertia_kg_m2: p.thigh_inertia_kg_m2 * m * l * l,
+        shank_inertia_kg_m2: p.shank_inertia_kg_m2 * m * l * l,
+        slip_inertia_kg_m2: p.slip_inertia_kg_m2 * m * l * l,
+        stiffness_n_m: p.stiffness_n_m * m / l,
+        rest_length_m: p.rest_length_m * l,
+        fall_height_m: p.fall_height_m * l,
+        ..*p
+    }
+}
+
+/// The model a fraction `lam` of the way from `a` to `b`: segment values interpolated, the
+/// SLIP leg's mass, COM and inertia those of the straight two-link leg (as both ends have
+/// them), so the swap stays exact along the way.
+pub fn blend_models(a: &BipedParams, b: &BipedParams, lam: f64) -> BipedParams {
+    let f = |u: f64, v: f64| u + lam * (v - u);
+    let mut p = BipedParams {
+        hip_mass_kg: f(a.hip_mass_kg, b.hip_mass_kg),
+        thigh_mass_kg: f(a.thigh_mass_kg, b.thigh_mass_kg),
+        shank_mass_kg: f(a.shank_mass_kg, b.shank_mass_kg),
+        thigh_length_m: f(a.thigh_length_m, b.thigh_length_m),
+        shank_length_m: f(a.shank_length_m, b.shank_length_m),
+        thigh_com_m: f(a.thigh_com_m, b.thigh_com_m),
+        shank_com_m: f(a.shank_com_m, b.shank_com_m),
+        thigh_inertia_kg_m2: f(a.thigh_inertia_kg_m2, b.thigh_inertia_kg_m2),
+        shank_inertia_kg_m2: f(a.shank_inertia_kg_m2, b.shank_inertia_kg_m2),
+        stiffness_n_m: f(a.stiffness_n_m, b.stiffness_n_m),
+        rest_length_m: f(a.rest_length_m, b.rest_length_m),
+        fall_height_m: f(a.fall_height_m, b.fall_height_m),
+        ..*b
+    };
+    let (mt, ms) = (p.thigh_mass_kg, p.shank_mass_kg);
+    let c = (mt * p.thigh_com_m + ms * (p.thigh_length_m + p.shank_com_m)) / (mt + ms);
+    p.slip_mass_kg = mt + ms;
+    p.slip_com_m = c;
+    p.slip_inertia_kg_m2 = p.thigh_inertia_kg_m2
+        + mt * (p.thigh_com_m - c).powi(2)
+        + p.shank_inertia_kg_m2
+        + ms * (p.thigh_length_m + p.shank_com_m - c).powi(2);
+    p
+}
+
+/// Speed and step length in leg lengths and Froude units: (v / √(g l0), L / l0).
+pub fn dimensionless(speed_m_s: f64, step_m: f64, p: &BipedParams) -> (f64, f64) {
+    let l0 = p.rest_length_m;
+    (speed_m_s / (p.gravity_m_s2 * l0).sqrt(), step_m / l0)
+}
+
+/// The library gait nearest the targets in dimensionless speed and step length.
+pub fn nearest_start(model: &BipedParams, t: &FitTargets) -> (&'static str, Gait) {
+    let (v, s) = dimensionless(t.speed_m_s, t.step_length_m, model);
+    LIBRARY
+        .iter()
+        .map(|(name, text)| {
+            let g = Gait::from_json(text, name).expect("the library gaits are valid (tested)");
+            let (gv, gs) = dimensionless(g.metrics.speed_m_s, g.metrics.step_length_m, &g.model);
+            (((gv - v) / v).abs() + ((gs - s) / s).abs(), *name, g)
+        })
+        .min_by(|a, b| a.0.total_cmp(&b.0))
+        .map(|(_, n, g)| (n, g))
+        .expect("the library is not empty")
+}
+
+/// `g` carried to `model`: the Froude-similar model of `g`'s at `model`'s leg length and mass,
+/// its fixed point and gains scaled (lengths × L, speeds × √L, ε × √L), then continued in the
+/// parameters to `model` in `steps` equal steps (each halved up to 4 times where Newton fails).
+/// The patterns are re-matched at each swing start along the way.
+pub fn continue_to_model(
+    g: &Gait,
+    model: &BipedParams,
+    steps: usize,
+) -> Result<Gait, (f64, SolveError)> {
+    let l = model.rest_length_m / g.model.rest_length_m;
+    let m = model.total_mass() / g.model.total_mass();
+    let from = BipedParams {
+        touchdown: model.touchdown,
+        ..similar_model(&g.model, l, m)
+    };
+    let mut c: Coordination = g.coordination.clone();
+    c.gains.epsilon *= l.sqrt();
+    c.assisted.match_start = true;
+    c.unassisted.match_start = true;
+    let x = g.fixed_point;
+    let mut guess = [x[0] * l, x[1] * l, x[2] * l.sqrt(), x[3] * l.sqrt()];
+    let opts = g.run_options();
+    let newton = NewtonOptions::default();
+    let (mut lam, mut h) = (0.0, 1.0 / steps.max(1) as f64);
+    let mut last = None;
+    while lam < 1.0 {
+        let next = (lam + h).min(1.0);
+        match solve_gait(blend_models(&from, model, next), &c, &guess, opts, &newton) {
+            Ok(gait) => {
+                guess = gait.fixed_point;
+                lam = next;
+                last = Some(gait);
+            }
+            Err(e) if h < 1.0 / (16.0 * steps.max(1) as f64) => return Err((100.0 * lam, e)),
+            Err(_) => h *= 0.5,
+        }
+    }
+    match last {
+        Some(gait) => Ok(gait),
+        // steps = 0 or the model is the similar one: solve it once
+        None => solve_gait(*model, &c, &guess, opts, &newton).map_err(|e| (0.0, e)),
+    }
+}
+
+/// Restarts of the final stage from where it stopped infeasible.
+const FINAL_RESTARTS: usize = 2;
+
+/// Fit `model` to the targets and the measured curves (`rows`: per row the (θ, y) points of
+/// [`Tracking::rows`]); see the module docs.
+pub fn fit_model(
+    model: BipedParams,
+    rows: [(Vec<f64>, Vec<f64>); 3],
+    targets: &FitTargets,
+    settings: &ModelFitSettings,
+    on_iteration: &(dyn Fn(&IterationRecord) + Sync),
+) -> Result<ModelFit, ModelFitError> {
+    let (start, library_gait) = nearest_start(&model, targets);
+    let g0 = continue_to_model(&library_gait, &model, settings.homotopy_steps).map_err(
+        |(reached, why)| ModelFitError::Start {
+            start,
+            reached,
+            why,
+        },
+    )?;
+    let gains = g0.coordination.gains;
+    let tracking = Tracking {
+        rows,
+        joint_weight: settings.joint_weight,
+        stance_pct: Some((targets.stance_pct, settings.stance_weight)),
+        effort_weight: settings.effort_weight,
+    };
+    let mut z = encode(&g0.coordination, &g0.fixed_point);
+    let (v0, l0) = (g0.metrics.speed_m_s, g0.metrics.step_length_m);
+    let change = ((targets.speed_m_s - v0) / v0)
+        .abs()
+        .max(((targets.step_length_m - l0) / l0).abs());
+    let n = (change / settings.max_stage_change).ceil().max(1.0) as usize;
+    let mut stages = Vec::new();
+    // the final stage is restarted from where it stopped, up to twice (a solve can end early
+    // when the domain's edge is within a finite-difference step, SqpStatus::GradientFailed;
+    // a restart's first gradient is taken at a different anchor)
+    let mut restarts = 0;
+    let mut k = 0;
+    while k < n {
+        k += 1;
+        let last = k == n;
+        let w = k as f64 / n as f64;
+        let (v, l) = (
+            v0 + w * (targets.speed_m_s - v0),
+            l0 + w * (targets.step_length_m - l0),
+        );
+        let mut problem = GaitDesign::new(
+            model,
+            gains,
+            DesignSettings {
+                speed_m_s: v,
+                step_length_m: Some(l),
+                impose_stability: last,
+                ..settings.design
+            },
+        );
+        problem.tracking = Some(tracking.clone());
+        let t = std::time::Instant::now();
+        let from = Start {
+            x: z.clone(),
+            ..Start::default()
+        };
+        let count = std::sync::atomic::AtomicUsize::new(0);
+        let counted = |r: &IterationRecord| {
+            count.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+            on_iteration(r)
+        };
+        let outcome = design(&mut problem, &from, &counted);
+        let iterations = count.load(std::sync::atomic::Ordering::Relaxed);
+        let mut stage = FitStage {
+            kind: if last { "final" } else { "continuation" },
+            speed_m_s: v,
+            step_length_m: l,
+            stability: last,
+            iterations,
+            violation: 0.0,
+            seconds: 0.0,
+        };
+        match outcome {
+            Ok(o) => {
+                stage.violation = crate::optim::sqp::violation_inf(&o.sqp.value);
+                stage.seconds = t.elapsed().as_secs_f64();
+                stages.push(stage);
+                if last {
+                    return Ok(ModelFit {
+                        // the gait's patterns are frozen at the fixed point: the rows it runs
+                        coordination_rms_deg: tracking
+                            .rms_deg(&o.gait.coordination)
+                            .map(|r| r.unwrap_or(f64::NAN)),
+                        gait: o.gait,
+                        start,
+                        start_spectral_radius: g0.spectral_radius,
+                        start_speed_m_s: v0,
+                        stages,
+                        constraints: o.constraints,
+                    });
+                }
+                z = o.sqp.x;
+            }
+            // a continuation stage may end short of its targets: the next starts from there
+            Err(DesignError::Infeasible {
+                z: zi, violation, ..
+            }) if !last || restarts < FINAL_RESTARTS => {
+                stage.violation = violation;
+                stage.seconds = t.elapsed().as_secs_f64();
+                stages.push(stage);
+                z = zi;
+                if last {
+                    restarts += 1;
+                    k -= 1;
+                }
+            }
+            Err(e) => return Err(e.into()),
+        }
+    }
+    unreachable!("the last stage returns")
+}
+
+/// Points of a simulated cycle curve (0, 1, …, 100 % of the cycle), as the analysis's mean
+/// cycles.
+pub const CYCLE_POINTS: usize = 101;
+
+/// One cycle of a gait as the lab reports a side's stride: 0 % = the assisted leg's touchdown
+/// (AI, the lab's heel strike), 100 % = its next one; the assisted leg's hip and knee flexion
+/// [deg] as markers on the model would show them (`synth::lab_leg_angles_deg`: in stance the
+/// SLIP leg is the two-link leg spanning the spring's length, its knee flexed), and per leg the
+/// vertical and AP (+ forward) GRF [BW], sampled every 1 ms and interpolated to
+/// [`CYCLE_POINTS`].
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct SimulatedCycle {
+    pub hip_flexion_deg: Vec<f64>,
+    pub knee_flexion_deg: Vec<f64>,
+    pub vertical_grf_bw: Vec<f64>,
+    pub ap_grf_bw: Vec<f64>,
+    /// The unassisted leg's, over the same cycle (0 % = the assisted touchdown).
+    pub unassisted_vertical_grf_bw: Vec<f64>,
+    pub unassisted_ap_grf_bw: Vec<f64>,
+}
+
+/// The assisted stride of `g` ([`SimulatedCycle`]); `None` if two cycles do not complete.
+pub fn simulated_cycle(g: &Gait) -> Option<SimulatedCycle> {
+    use crate::biped::{Dynamics, PhaseName, RunOptions, Simulator};
+    let dy = Dynamics::new(g.model);
+    let ctrl = g.coordination_controller();
+    let opts = RunOptions {
+        steps: 4,
+        sample_period_s: 0.001,
+        ..g.run_options()
+    };
+    let r = Simulator::new(&dy, &ctrl, opts).run(&g.fixed_point);
+    if r.failure.is_some() {
+        return None;
+    }
+    let t0 = r.samples.iter().find(|s| s.phase == PhaseName::DS1)?.t_s;
+    let period = g.metrics.cycle_time_s;
+    if r.samples.last()?.t_s < t0 + period {
+        return None;
+    }
+    let bw = g.model.body_weight();
+    let at = |f: &dyn Fn(&crate::biped::Sample) -> f64| -> Vec<f64> {
+        (0..CYCLE_POINTS)
+            .map(|j| {
+                let t = t0 + period * j as f64 / (CYCLE_POINTS - 1) as f64;
+                let k = r
+                    .samples
+                    .partition_point(|s| s.t_s < t)
+                    .min(r.samples.len() - 1);
+                let (a, b) = (&r.samples[k.saturating_sub(1)], &r.samples[k]);
+                if b.t_s == a.t_s {
+                    return f(b);
+                }
+                let w = (t - a.t_s) / (b.t_s - a.t_s);
+                f(a) + w * (f(b) - f(a))
+            })
+            .collect()
+    };
+    let (lt, ls) = (g.model.thigh_length_m, g.model.shank_length_m);
+    let lab = |s: &crate::biped::Sample| super::synth::lab_leg_angles_deg(s, true, lt, ls);
+    Some(SimulatedCycle {
+        hip_flexion_deg: at(&|s| lab(s).0),
+        knee_flexion_deg: at(&|s| lab(s).1),
+        vertical_grf_bw: at(&|s| s.grf_assisted_y_n / bw),
+        ap_grf_bw: at(&|s| s.grf_assisted_x_n / bw),
+        unassisted_vertical_grf_bw: at(&|s| s.grf_unassisted_y_n / bw),
+        unassisted_ap_grf_bw: at(&|s| s.grf_unassisted_x_n / bw),
+    })
+}
+
+/// RMS of `sim − measured` over the points where both are finite; `None` if there are none.
+pub fn curve_rms(sim: &[f64], measured: &[f64]) -> Option<f64> {
+    let d: Vec<f64> = sim
+        .iter()
+        .zip(measured)
+        .filter(|(a, b)| a.is_finite() && b.is_finite())
+        .map(|(a, b)| (a - b).powi(2))
+        .collect();
+    (!d.is_empty()).then(|| (d.iter().sum::<f64>() / d.len() as f64).sqrt())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::subject::scaling::{MeasuredLengths, scale};
+
+    #[test]
+    fn the_library_gaits_load_and_are_stable() {
+        for (name, text) in LIBRARY {
+            let g = Gait::from_json(text, name).unwrap();
+            assert!(g.spectral_radius < 1.0, "{name}: ρ {}", g.spectral_radius);
+            assert_eq!(g.model.touchdown, crate::biped::TouchdownModel::Compliant);
+        }
+    }
+
+    /// Froude similarity is a physical law of the model's equations: with every length × L,
+    /// mass × M, inertia × M L², stiffness × M / L (gravity kept), time runs × √L, so the
+    /// library gait's fixed point, scaled, is the similar model's to the solver's tolerance
+    /// and its speed is × √L, its cadence × 1/√L, its step × L, stance and angles unchanged.
+    #[test]
+    fn a_gait_carried_to_a_froude_similar_model_keeps_its_dimensionless_metrics() {
+        let (_, g) = nearest_start(
+            &BipedParams::default(),
+            &FitTargets {
+                speed_m_s: 0.96,
+                step_length_m: 0.48,
+                stance_pct: 62.0,
+            },
+        );
+        let (l, m) = (0.9, 0.8);
+        let target = BipedParams {
+            touchdown: g.model.touchdown,
+            ..similar_model(&g.model, l, m)
+        };
+        assert!(target.swap_is_exact(1e-12));
+        // zero continuation steps: the similar model is solved once from the scaled guess
+        let h = continue_to_model(&g, &target, 1).unwrap();
+        let (a, b) = (&g.metrics, &h.metrics);
+        assert!((b.speed_m_s / a.speed_m_s - l.sqrt()).abs() < 1e-8);
+        assert!((b.cadence_steps_min / a.cadence_steps_min - 1.0 / l.sqrt()).abs() < 1e-8);
+        assert!((b.step_length_m / a.step_length_m - l).abs() < 1e-8);
+        assert!((b.stance_pct - a.stance_pct).abs() < 1e-6);
+        // peaks are taken on a 1 ms sample grid, which does not scale with time: at a peak
+        // the error is ≤ ½ |q̈| (0.5 ms)² ≈ 1e-5 rad for |q̈| ~ 100 rad/s²
+        assert!(
+            (b.peak_knee_deg - a.peak_knee_deg).abs() < 1e-3,
+            "{} {}",
+            b.peak_knee_deg,
+            a.peak_knee_deg
+        );
+        // torques scale with M g L (peaks over samples that do not map onto each other: a
+        // torque peak is sharper than an angle's, 2.5e-5 of it measured)
+        let u = b.peak_torque.max() / a.peak_torque.max();
+        assert!((u - m * l).abs() < 1e-4, "{u}");
+        // and the spectrum is the same (the return map is conjugate by the scaling)
+        assert!((h.spectral_radius - g.spectral_radius).abs() < 1e-5);
+    }
+
+    #[test]
+    fn a_blend_keeps_the_swap_exact_and_ends_at_both_models() {
+        let a = BipedParams::default();
+        let b = scale(70.0, 1.75, &MeasuredLengths::default(), None)
+            .unwrap()
+            .params;
+        for lam in [0.0, 0.3, 1.0] {
+            let p = blend_models(&a, &b, lam);
+            assert!(p.swap_is_exact(1e-12), "{lam}");
+        }
+        let end = blend_models(&a, &b, 1.0);
+        assert!((end.slip_inertia_kg_m2 - b.slip_inertia_kg_m2).abs() < 1e-12);
+        assert!((end.hip_mass_kg - b.hip_mass_kg).abs() < 1e-12);
+        let start = blend_models(&a, &b, 0.0);
+        assert!((start.slip_inertia_kg_m2 - a.slip_inertia_kg_m2).abs() < 1e-12);
+    }
+}
