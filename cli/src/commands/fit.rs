@@ -16,7 +16,7 @@ use gaitlab_fit::control::Gains;
 use gaitlab_fit::gait::Gait;
 use gaitlab_fit::subject::coordination::{
     CoordinationFit, FitOptions, MeasuredCoordination, assisted_side, fit_coordination,
-    measured_coordination,
+    heel_strike_offset, measured_coordination,
 };
 use gaitlab_fit::subject::model_fit::{
     FitTargets, ModelFit, ModelFitSettings, SimulatedCycle, curve_rms, fit_model, simulated_cycle,
@@ -389,27 +389,10 @@ fn write_outputs(
 /// unassisted side's measured mean cycle (0 % = its own heel strike), the latter shifted by
 /// the mean offset of the assisted heel strike within an unassisted stride.
 fn shifted_rms(sim: &[f64], measured: &[f64], a: &TrialAnalysis, assisted: Side) -> Option<f64> {
-    let u = assisted.other();
-    let hs_a: Vec<f64> = a
-        .strides
-        .iter()
-        .filter(|s| s.side == assisted)
-        .map(|s| s.heel_strike_s)
-        .collect();
-    let offsets: Vec<f64> = a
-        .strides
-        .iter()
-        .filter(|s| s.side == u)
-        .filter_map(|s| {
-            hs_a.iter()
-                .find(|&&t| t > s.heel_strike_s && t < s.heel_strike_s + s.stride_time_s)
-                .map(|t| (t - s.heel_strike_s) / s.stride_time_s)
-        })
-        .collect();
-    if offsets.is_empty() || measured.len() < 2 {
+    let o = heel_strike_offset(a, assisted)?;
+    if measured.len() < 2 {
         return None;
     }
-    let o = offsets.iter().sum::<f64>() / offsets.len() as f64;
     let n = measured.len();
     let shifted: Vec<f64> = (0..sim.len())
         .map(|j| {

@@ -333,6 +333,28 @@ fn interp(x: &[f64], y: &[f64], at: f64) -> f64 {
     y[k - 1] + w * (y[k] - y[k - 1])
 }
 
+/// The mean offset of the assisted heel strike within an unassisted stride, as a fraction of
+/// that stride (from the strides' heel-strike times); `None` if no unassisted stride holds one.
+pub fn heel_strike_offset(a: &TrialAnalysis, assisted: Side) -> Option<f64> {
+    let hs_a: Vec<f64> = a
+        .strides
+        .iter()
+        .filter(|x| x.side == assisted)
+        .map(|x| x.heel_strike_s)
+        .collect();
+    let offsets: Vec<f64> = a
+        .strides
+        .iter()
+        .filter(|x| x.side == assisted.other())
+        .filter_map(|st| {
+            hs_a.iter()
+                .find(|&&t| t > st.heel_strike_s && t < st.heel_strike_s + st.stride_time_s)
+                .map(|t| (t - st.heel_strike_s) / st.stride_time_s)
+        })
+        .collect();
+    (!offsets.is_empty()).then(|| offsets.iter().sum::<f64>() / offsets.len() as f64)
+}
+
 /// Angle between the thigh and the hip → ankle line for knee flexion κ [rad].
 pub fn leg_line_offset(knee_rad: f64, thigh_m: f64, shank_m: f64) -> f64 {
     (shank_m * knee_rad.sin()).atan2(thigh_m + shank_m * knee_rad.cos())
@@ -401,25 +423,8 @@ pub fn measured_coordination(
         .get(assisted)
         .ok_or(miss("stance % of the assisted side"))?
         / 100.0;
-    let mut offsets = Vec::new();
-    let hs_a: Vec<f64> = a
-        .strides
-        .iter()
-        .filter(|x| x.side == assisted)
-        .map(|x| x.heel_strike_s)
-        .collect();
-    for st in a.strides.iter().filter(|x| x.side == u) {
-        if let Some(t) = hs_a
-            .iter()
-            .find(|&&t| t > st.heel_strike_s && t < st.heel_strike_s + st.stride_time_s)
-        {
-            offsets.push((t - st.heel_strike_s) / st.stride_time_s);
-        }
-    }
-    if offsets.is_empty() {
-        return Err(miss("assisted heel strike within an unassisted stride"));
-    }
-    let o = offsets.iter().sum::<f64>() / offsets.len() as f64;
+    let o = heel_strike_offset(a, assisted)
+        .ok_or(miss("assisted heel strike within an unassisted stride"))?;
     let pts = cu.hip_flexion_deg.mean.len();
     let grid: Vec<f64> = (0..pts).map(|i| i as f64 / (pts - 1) as f64).collect();
     let th_grid: Vec<f64> = (0..ca.theta_stance_deg.mean.len())
