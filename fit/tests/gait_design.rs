@@ -212,14 +212,12 @@ fn the_reduced_problem_evaluates_at_a_true_fixed_point_whatever_its_anchor() {
     assert!((a.f - b.f).abs() < 1e-9 * a.f.abs());
 }
 
-/// A recorded gait of docs/results and the same gait evaluated again from its file (fixed
-/// point, spectrum and metrics recomputed with its own run options).
+/// A recorded gait (`file` relative to the fit crate) and the same gait evaluated again from
+/// its file (fixed point, spectrum and metrics recomputed with its own run options).
 fn reevaluated(file: &str) -> (gaitlab_fit::gait::Gait, gaitlab_fit::gait::Gait) {
     use gaitlab_fit::gait::{Gait, evaluate_frozen};
     use gaitlab_fit::poincare::NewtonOptions;
-    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../docs/results")
-        .join(file);
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(file);
     let g = Gait::load(&path).unwrap();
     let again = evaluate_frozen(
         g.model,
@@ -238,7 +236,7 @@ fn reevaluated(file: &str) -> (gaitlab_fit::gait::Gait, gaitlab_fit::gait::Gait)
 /// RESULTS.md reports.
 #[test]
 fn the_recorded_stable_gait_is_periodic_physical_and_stable() {
-    let (g, again) = reevaluated("stable_0633_gait.json");
+    let (g, again) = reevaluated("../docs/results/stable_0633_gait.json");
     assert!(g.contact_checks && g.tolerance <= 1e-12);
     assert!(
         again.fixed_point_residual <= 1e-9,
@@ -291,7 +289,7 @@ fn the_recorded_compliant_gaits_are_periodic_physical_and_stable() {
             63.79,
         ),
     ] {
-        let (g, again) = reevaluated(file);
+        let (g, again) = reevaluated(&format!("../docs/results/{file}"));
         assert_eq!(g.model.touchdown, TouchdownModel::Compliant, "{file}");
         assert!(g.contact_checks && g.tolerance <= 1e-12, "{file}");
         assert!(
@@ -356,5 +354,34 @@ fn the_touchdown_phase_places_the_landing_on_the_pattern() {
     assert!(
         (0.85..0.87).contains(&s_a) && (0.65..0.67).contains(&s_u),
         "{s_a} {s_u}"
+    );
+}
+
+/// The model fit's round-trip generator (tests/data/fit/w70_gait.json, made by `--example
+/// winter_gait`): a stable, physical gait of Winter's model of a 70 kg, 1.75 m subject — the
+/// parameters `gaitlab fit` scales from that subject's session.toml, exactly.
+#[test]
+fn the_round_trip_generator_is_a_stable_gait_of_a_winter_scaled_subject() {
+    use gaitlab_fit::subject::scaling::{MeasuredLengths, scale};
+    let (g, again) = reevaluated("../tests/data/fit/w70_gait.json");
+    let mut winter = scale(70.0, 1.75, &MeasuredLengths::default(), None)
+        .unwrap()
+        .params;
+    winter.touchdown = gaitlab_fit::biped::TouchdownModel::Compliant;
+    assert_eq!(g.model, winter);
+    assert!(g.contact_checks);
+    assert!(
+        again.fixed_point_residual <= 1e-9,
+        "{}",
+        again.fixed_point_residual
+    );
+    assert!(again.spectral_radius < 0.99, "{}", again.spectral_radius);
+    assert!(again.metrics.peak_torque.max() <= 100.0);
+    assert_eq!(
+        (
+            again.metrics.vertical_grf_peaks_assisted,
+            again.metrics.vertical_grf_peaks_unassisted
+        ),
+        (2, 2)
     );
 }

@@ -183,7 +183,7 @@ fn results_are_deterministic_and_warm_starts_are_cheaper() {
 
 /// min (x − 1)², evaluable only at x ≤ 0 and within 1e-6 of x = 1: the first step (d = 1, the
 /// step bound, to the QP's accuracy) lands on that island, and both differences from there
-/// (h = 1e-4) leave it.
+/// leave it, at h = 1e-2 and at the retried 1e-3 and 1e-4.
 struct IsolatedOptimum;
 impl Problem for IsolatedOptimum {
     fn dim(&self) -> usize {
@@ -206,7 +206,7 @@ impl Problem for IsolatedOptimum {
 fn a_gradient_that_cannot_be_formed_ends_the_solve_at_the_accepted_iterate() {
     let s = SqpSettings {
         max_step: 1.0,
-        fd_step: 1e-4,
+        fd_step: 1e-2,
         ..SqpSettings::default()
     };
     let r = solve(
@@ -223,4 +223,43 @@ fn a_gradient_that_cannot_be_formed_ends_the_solve_at_the_accepted_iterate() {
     // the accepted point and its own value, not the start's
     assert!((r.x[0] - 1.0).abs() <= 1e-6, "{:?}", r.x);
     assert_eq!(r.value.f, (r.x[0] - 1.0).powi(2));
+}
+
+/// min (x − 3)², not evaluable in two narrow bands at ±h = ±1e-2 around the start x = 0: the
+/// first gradient needs the retried step h/10.
+struct BandsAroundTheStart;
+impl Problem for BandsAroundTheStart {
+    fn dim(&self) -> usize {
+        1
+    }
+    fn eval(&self, x: &[f64]) -> Result<Evaluation, NotEvaluable> {
+        if (x[0].abs() - 1e-2).abs() < 2e-3 {
+            return Err(NotEvaluable("in a band".into()));
+        }
+        Ok(Evaluation {
+            f: (x[0] - 3.0).powi(2),
+            eq: vec![],
+            ineq: vec![],
+        })
+    }
+}
+
+#[test]
+fn a_finite_difference_retries_a_smaller_step_where_both_sides_fail() {
+    let s = SqpSettings {
+        fd_step: 1e-2,
+        ..SqpSettings::default()
+    };
+    let r = solve(
+        &BandsAroundTheStart,
+        &Start {
+            x: vec![0.0],
+            ..Start::default()
+        },
+        &s,
+        &|_| {},
+    )
+    .expect("the first gradient is formed at h = 1e-3");
+    assert_eq!(r.status, SqpStatus::Converged);
+    assert!((r.x[0] - 3.0).abs() < 1e-6, "{:?}", r.x);
 }

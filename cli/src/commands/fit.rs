@@ -174,20 +174,6 @@ pub fn run(args: &FitArgs) -> Result<Outcome, Failure> {
         stance_pct: six.stance_pct,
     };
     let fit_settings = ModelFitSettings::default();
-    let rows = [
-        (
-            measured.assisted.theta_rad(),
-            measured.assisted.rows[0].clone(),
-        ),
-        (
-            measured.assisted.theta_rad(),
-            measured.assisted.rows[1].clone(),
-        ),
-        (
-            measured.unassisted.theta_rad(),
-            measured.unassisted.rows[0].clone(),
-        ),
-    ];
     let t = std::time::Instant::now();
     let quiet = args.quiet;
     let progress = move |r: &gaitlab_fit::optim::sqp::IterationRecord| {
@@ -201,7 +187,7 @@ pub fn run(args: &FitArgs) -> Result<Outcome, Failure> {
             );
         }
     };
-    let fitted = match fit_model(model, rows, &targets, &fit_settings, &progress) {
+    let fitted = match fit_model(model, &measured, &targets, &fit_settings, &progress) {
         Ok(f) => f,
         Err(e) => {
             eprintln!(
@@ -327,6 +313,7 @@ fn write_outputs(
         },
         "optimisation": {
             "start": fitted.start,
+            "toward_data": fitted.toward_data,
             "start_spectral_radius": fitted.start_spectral_radius,
             "start_speed_m_s": fitted.start_speed_m_s,
             "stages": fitted.stages,

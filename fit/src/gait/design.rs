@@ -331,8 +331,10 @@ pub struct GaitDesign {
 /// The subject fit's cost (issue #3, docs/subject-fit.md "Model fit"): how far the gait's
 /// coordination patterns lie from a subject's measured curves, and its stance from theirs.
 ///
-/// f = Σ_rows w_joint · mean_i (b(s(θ_i)) − y_i)² / (1°)² + w_stance · (stance − target)² / (1 %)²
-///   + w_effort · eq. 55 (scaled as the design's cost),
+/// ```text
+/// f = Σ_rows w_joint · mean_i (b(s(θ_i)) − y_i)² / (1°)²  +  w_stance · (stance − target)² / (1 %)²
+///   + w_step · (100 (L − L_target) / L_target)²  +  w_effort · eq. 55 (the design's scaled cost)
+/// ```
 ///
 /// with b the row as the controller runs it on the cycle (α_0, α_1 and θ_s matched at the
 /// swing start, `freeze_run`) and s(θ) its own normalised phase: the patterns *are* the joint
@@ -348,6 +350,9 @@ pub struct Tracking {
     pub joint_weight: f64,
     /// Measured mean stance [% of the cycle] and the weight per (1 %)².
     pub stance_pct: Option<(f64, f64)>,
+    /// Target mean step length [m] and the weight per (1 % of it)² (a least-squares term, for
+    /// a fit that leaves `DesignSettings::step_length_m` free).
+    pub step_length_m: Option<(f64, f64)>,
     /// Weight of the design's scaled eq. 55 cost (keeps the torques low where the data leave
     /// the patterns free).
     pub effort_weight: f64,
@@ -622,6 +627,10 @@ impl GaitDesign {
                 for rms in tr.rms_deg(&ran) {
                     let rms = rms.ok_or_else(|| NotEvaluable("a pattern row is invalid".into()))?;
                     f += tr.joint_weight * rms * rms;
+                }
+                if let Some((target, w)) = tr.step_length_m {
+                    let l = 0.5 * (a.step_length_m + u.step_length_m);
+                    f += w * (100.0 * (l - target) / target).powi(2);
                 }
                 if let Some((target, w)) = tr.stance_pct {
                     let [sa, su] = super::metrics::stance_pcts(&a, &u);

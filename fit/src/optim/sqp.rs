@@ -76,6 +76,11 @@ pub trait Problem: Sync {
     fn accept(&self, _x: &[f64]) {}
 }
 
+/// Times a finite-difference step is divided by [`FD_SHRINK_FACTOR`] when neither side of it
+/// is evaluable.
+const FD_SHRINKS: usize = 2;
+const FD_SHRINK_FACTOR: f64 = 10.0;
+
 /// Line-search step below which an accepted step counts as a stall.
 const STALL_ALPHA: f64 = 1e-6;
 /// Stalled iterations in a row that end the solve as [`SqpStatus::LineSearchFailed`].
@@ -241,14 +246,28 @@ fn fd_gradients<P: Problem>(
                     .collect()
             };
             let base = flat(at);
-            match (shifted(h), shifted(-h)) {
+            // Where both sides of h are not evaluable (a domain edge within h: a contact
+            // event appearing, an orbit's fold), smaller steps are tried before giving up: the
+            // point itself is evaluable, so a small enough step usually is too.
+            let mut h = h;
+            let mut sides = (shifted(h), shifted(-h));
+            let mut evals = 2;
+            for _ in 0..FD_SHRINKS {
+                if sides.0.is_some() || sides.1.is_some() {
+                    break;
+                }
+                h /= FD_SHRINK_FACTOR;
+                sides = (shifted(h), shifted(-h));
+                evals += 2;
+            }
+            match sides {
                 (Some(a), Some(b)) => Ok((
                     flat(&a)
                         .iter()
                         .zip(flat(&b))
                         .map(|(u, v)| (u - v) / (2.0 * h))
                         .collect(),
-                    2,
+                    evals,
                 )),
                 (Some(a), None) => Ok((
                     flat(&a)
@@ -256,14 +275,14 @@ fn fd_gradients<P: Problem>(
                         .zip(&base)
                         .map(|(u, v)| (u - v) / h)
                         .collect(),
-                    2,
+                    evals,
                 )),
                 (None, Some(b)) => Ok((
                     base.iter()
                         .zip(flat(&b))
                         .map(|(u, v)| (u - v) / h)
                         .collect(),
-                    2,
+                    evals,
                 )),
                 (None, None) => Err(SqpError::Gradient {
                     iteration,

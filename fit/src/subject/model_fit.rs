@@ -21,6 +21,7 @@ use crate::gait::design::{
 use crate::gait::{Gait, SolveError, solve_gait};
 use crate::optim::sqp::{IterationRecord, Start};
 use crate::poincare::NewtonOptions;
+use crate::subject::coordination::{MeasuredCoordination, RowConstraints, fit_bezier_row};
 use serde::Serialize;
 
 /// The start gaits: (name, gait.json text). Stable compliant-touchdown gaits of Table 1's
@@ -58,6 +59,10 @@ pub struct ModelFitSettings {
     pub joint_weight: f64,
     /// [`Tracking::stance_pct`]'s weight.
     pub stance_weight: f64,
+    /// [`Tracking::step_length_m`]'s weight (the step length is fitted by least squares, the
+    /// speed is an equality: as an equality with the stability bound the step-length row
+    /// stalled the line search 0.8 mm short, measured on a model session).
+    pub step_weight: f64,
     /// [`Tracking::effort_weight`].
     pub effort_weight: f64,
     /// Largest relative change of speed or step length per continuation stage.
@@ -71,19 +76,29 @@ impl Default for ModelFitSettings {
         Self {
             design: DesignSettings {
                 stability_measure: StabilityMeasure::SpectralRadius,
-                stability_margin: 0.02,
+                // ρ ≤ 0.99: a designed gait (docs/results, ρ 0.98 at its margin) fits inside
+                // the bound, not on it
+                stability_margin: 0.01,
                 compliant_impulse_margin: 0.001,
                 max_iterations: 60,
+                // keep every stage among near-stable orbits: from ρ ≈ 2, where an uncapped
+                // stage ends, the final stage's stability bound stalled (measured on a model
+                // session: the gradient of ρ not evaluable on either side at ρ 1.5)
+                phase1_stability_cap: Some(PHASE1_STABILITY_CAP),
                 ..DesignSettings::default()
             },
             joint_weight: 1e-3,
             stance_weight: 1e-3,
+            step_weight: 1e-2,
             effort_weight: 0.1,
             max_stage_change: 0.05,
             homotopy_steps: 10,
         }
     }
 }
+
+/// The cap on the spectral radius of every stage before the final bound (ρ ≤ 0.98).
+pub const PHASE1_STABILITY_CAP: f64 = 1.25;
 
 /// One SQP stage of the fit.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -109,6 +124,9 @@ pub struct ModelFit {
     pub gait: Gait,
     /// The library gait it started from.
     pub start: &'static str,
+    /// How far the start's patterns were moved toward the subject's fitted ones (0–1) with
+    /// the orbit staying periodic ([`toward_patterns`]).
+    pub toward_data: f64,
     /// The start after the parameter continuation: its spectral radius and speed.
     pub start_spectral_radius: f64,
     pub start_speed_m_s: f64,
@@ -255,14 +273,113 @@ pub fn continue_to_model(
     }
 }
 
+/// The measured curves as [`Tracking::rows`]: (θ [rad, the model's sign], y [rad]) per row —
+/// assisted hip, assisted knee, unassisted hip.
+pub fn tracking_rows(m: &MeasuredCoordination) -> [(Vec<f64>, Vec<f64>); 3] {
+    [
+        (m.assisted.theta_rad(), m.assisted.rows[0].clone()),
+        (m.assisted.theta_rad(), m.assisted.rows[1].clone()),
+        (m.unassisted.theta_rad(), m.unassisted.rows[0].clone()),
+    ]
+}
+
+/// The patterns closest to the measured curves that the start's orbit can run: each row
+/// fitted by least squares to the measured (θ, y) in the start's own phase — its matched θ_s,
+/// α_0 and α_1 kept (the controller re-matches them at the swing start), θ_f the measured end
+/// of single support, the knee ending straight (the design's α_5 = 0) with coefficients ≥ 0
+/// (no hyperextension). `None` if a row cannot be fitted. (Keeping the start's θ_f instead, a
+/// swing may land before s = 1, was measured worse: the final stage then stalled 8e-5 m/s off
+/// the speed on a model session.)
+pub fn patterns_for_start(
+    start: &Gait,
+    rows: &[(Vec<f64>, Vec<f64>); 3],
+    m: &MeasuredCoordination,
+) -> Option<Coordination> {
+    let mut c = start.coordination.clone();
+    let targets = [
+        (&mut c.assisted, m.assisted.theta_end_rad, &rows[..2]),
+        (&mut c.unassisted, m.unassisted.theta_end_rad, &rows[2..]),
+    ];
+    for (k, (pattern, theta_f, rows)) in targets.into_iter().enumerate() {
+        let span = theta_f - pattern.theta_start_rad;
+        if span <= 0.0 {
+            return None;
+        }
+        for (j, (theta, y)) in rows.iter().enumerate() {
+            let knee = k == 0 && j == 1;
+            let a = &pattern.coefficients[j];
+            let degree = a.len() - 1;
+            let s: Vec<f64> = theta
+                .iter()
+                .map(|t| (t - pattern.theta_start_rad) / span)
+                .collect();
+            let constraints = RowConstraints {
+                start_value: Some(a[0]),
+                start_slope: Some(degree as f64 * (a[1] - a[0])),
+                end_value: knee.then_some(0.0),
+                end_slope: None,
+                bounds: Some(if knee { (0.0, 2.8) } else { (-2.0, 2.0) }),
+            };
+            pattern.coefficients[j] = fit_bezier_row(&s, y, degree, &constraints)
+                .ok()?
+                .coefficients;
+        }
+        pattern.theta_end_rad = theta_f;
+    }
+    Some(c)
+}
+
+/// The start moved toward the patterns fitted to the subject's data: the design vectors'
+/// pattern parts blended, z(λ) = (1 − λ) z_start + λ z_data, λ stepped by 1/`steps` (halved
+/// up to 4 times where Newton finds no periodic orbit), each fixed point from the last one.
+/// Returns the design vector and gait at the largest λ reached, and λ. A start far from the
+/// subject's own patterns leaves the least squares a long way to go through the design's
+/// constraints; a periodic orbit that already runs them is nearly its answer.
+pub fn toward_patterns(
+    model: &BipedParams,
+    start: &Gait,
+    data: &Coordination,
+    steps: usize,
+) -> (Vec<f64>, Gait, f64) {
+    let z0 = encode(&start.coordination, &start.fixed_point);
+    let z1 = encode(data, &start.fixed_point);
+    let gains = start.coordination.gains;
+    let (mut lam, mut h) = (0.0, 1.0 / steps.max(1) as f64);
+    let mut best = (z0.clone(), start.clone());
+    while lam < 1.0 && h >= 1.0 / (16.0 * steps.max(1) as f64) {
+        let next = (lam + h).min(1.0);
+        let mut z: Vec<f64> = z0
+            .iter()
+            .zip(&z1)
+            .map(|(a, b)| a + next * (b - a))
+            .collect();
+        z[crate::gait::design::Layout::SECTION].copy_from_slice(&best.1.fixed_point);
+        let (c, x) = crate::gait::design::decode(&z, gains);
+        match solve_gait(
+            *model,
+            &c,
+            &x,
+            start.run_options(),
+            &NewtonOptions::default(),
+        ) {
+            Ok(g) => {
+                z[crate::gait::design::Layout::SECTION].copy_from_slice(&g.fixed_point);
+                best = (z, g);
+                lam = next;
+            }
+            Err(_) => h *= 0.5,
+        }
+    }
+    (best.0, best.1, lam)
+}
+
 /// Restarts of the final stage from where it stopped infeasible.
 const FINAL_RESTARTS: usize = 2;
 
-/// Fit `model` to the targets and the measured curves (`rows`: per row the (θ, y) points of
-/// [`Tracking::rows`]); see the module docs.
+/// Fit `model` to the targets and the subject's measured coordination; see the module docs.
 pub fn fit_model(
     model: BipedParams,
-    rows: [(Vec<f64>, Vec<f64>); 3],
+    measured: &MeasuredCoordination,
     targets: &FitTargets,
     settings: &ModelFitSettings,
     on_iteration: &(dyn Fn(&IterationRecord) + Sync),
@@ -276,13 +393,18 @@ pub fn fit_model(
         },
     )?;
     let gains = g0.coordination.gains;
+    let rows = tracking_rows(measured);
     let tracking = Tracking {
-        rows,
+        rows: rows.clone(),
         joint_weight: settings.joint_weight,
         stance_pct: Some((targets.stance_pct, settings.stance_weight)),
+        step_length_m: Some((targets.step_length_m, settings.step_weight)),
         effort_weight: settings.effort_weight,
     };
-    let mut z = encode(&g0.coordination, &g0.fixed_point);
+    let (mut z, g0, toward_data) = match patterns_for_start(&g0, &rows, measured) {
+        Some(d) => toward_patterns(&model, &g0, &d, settings.homotopy_steps),
+        None => (encode(&g0.coordination, &g0.fixed_point), g0, 0.0),
+    };
     let (v0, l0) = (g0.metrics.speed_m_s, g0.metrics.step_length_m);
     let change = ((targets.speed_m_s - v0) / v0)
         .abs()
@@ -307,12 +429,15 @@ pub fn fit_model(
             gains,
             DesignSettings {
                 speed_m_s: v,
-                step_length_m: Some(l),
+                step_length_m: None,
                 impose_stability: last,
                 ..settings.design
             },
         );
-        problem.tracking = Some(tracking.clone());
+        problem.tracking = Some(Tracking {
+            step_length_m: Some((l, settings.step_weight)),
+            ..tracking.clone()
+        });
         let t = std::time::Instant::now();
         let from = Start {
             x: z.clone(),
@@ -325,6 +450,21 @@ pub fn fit_model(
         };
         let outcome = design(&mut problem, &from, &counted);
         let iterations = count.load(std::sync::atomic::Ordering::Relaxed);
+        if std::env::var_os("GAITLAB_FIT_DEBUG").is_some() {
+            match &outcome {
+                Ok(o) => eprintln!(
+                    "stage {k}/{n}: ok {:?} rho {}",
+                    o.sqp.status, o.gait.spectral_radius
+                ),
+                Err(DesignError::Infeasible {
+                    status,
+                    violation,
+                    worst,
+                    ..
+                }) => eprintln!("stage {k}/{n}: infeasible {status:?} {violation:e} {worst}"),
+                Err(e) => eprintln!("stage {k}/{n}: {e}"),
+            }
+        }
         let mut stage = FitStage {
             kind: if last { "final" } else { "continuation" },
             speed_m_s: v,
@@ -347,6 +487,7 @@ pub fn fit_model(
                             .map(|r| r.unwrap_or(f64::NAN)),
                         gait: o.gait,
                         start,
+                        toward_data,
                         start_spectral_radius: g0.spectral_radius,
                         start_speed_m_s: v0,
                         stages,
