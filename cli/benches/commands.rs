@@ -5,7 +5,10 @@
 //!   target: at most half the time of numpy loadtxt + scipy filtfilt + savetxt);
 //! - `process_one_session`: `gaitlab process` of one bundled 5-trial session (target < 1 s);
 //! - `run_all_sample_data`: `gaitlab run sample_data --force` (process + report of every bundled
-//!   session; the Reports issue's target without fitting: ≤ 10 s).
+//!   session; the Reports issue's target without fitting: ≤ 10 s);
+//! - `fit_model_session`: `gaitlab fit` of the round trip's model session (the session of
+//!   tests/data/fit/w70_gait.json, written once; the Subject-fitting issue's target: one
+//!   subject's fit ≤ 3 min on 2 cores).
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -95,6 +98,46 @@ fn run_all_sample_data(b: divan::Bencher) {
                 "--force",
                 "--quiet",
             ])
+            .status()
+            .unwrap();
+        assert!(st.success());
+    });
+}
+
+/// The round trip's model session (tests/data/fit/w70_gait.json walked by `sample-data
+/// --from-gait`), written once per benchmark run.
+fn model_session() -> &'static Path {
+    static DIR: OnceLock<(tempfile::TempDir, PathBuf)> = OnceLock::new();
+    &DIR.get_or_init(|| {
+        let dir = tempfile::tempdir().unwrap();
+        let gait = Path::new(env!("CARGO_MANIFEST_DIR")).join("../tests/data/fit/w70_gait.json");
+        let st = Command::new(bin())
+            .args([
+                "sample-data",
+                "--from-gait",
+                gait.to_str().unwrap(),
+                "--height-m",
+                "1.75",
+            ])
+            .args(["--id", "W70", "--out", dir.path().to_str().unwrap()])
+            .stdout(std::process::Stdio::null())
+            .status()
+            .unwrap();
+        assert!(st.success());
+        let session = dir.path().join("W70");
+        (dir, session)
+    })
+    .1
+}
+
+#[divan::bench(sample_count = 2, sample_size = 1)]
+fn fit_model_session(b: divan::Bencher) {
+    let session = model_session();
+    let out = tempfile::tempdir().unwrap();
+    b.bench(|| {
+        let st = Command::new(bin())
+            .args(["fit", session.to_str().unwrap(), "--quiet", "--out"])
+            .arg(out.path().join("fit"))
             .status()
             .unwrap();
         assert!(st.success());

@@ -148,7 +148,17 @@ pub fn run(args: &FitArgs) -> Result<Outcome, Failure> {
     let settings = AnalysisSettings::default();
     let a = analyse_trial(&trial, cfg, subject, &session.config.lab, &settings)
         .map_err(|e| Failure::Input(e.to_string()))?;
-    let stiffness = trial_stiffness(&trial, &session.config.lab, &a);
+    // k_leg = F_max / (l0 − l) against the subject's standing leg length (the scaled l0)
+    let leg = scale_subject(subject, None)
+        .map_err(|e| {
+            Failure::Input(format!(
+                "{}: {e}",
+                session.dir.join("session.toml").display()
+            ))
+        })?
+        .params
+        .rest_length_m;
+    let stiffness = trial_stiffness(&trial, &session.config.lab, &a, Some(leg));
     let scaled =
         scale_subject(subject, stiffness.as_ref().map(|e| e.stiffness_n_m)).map_err(|e| {
             Failure::Input(format!(
@@ -313,7 +323,6 @@ fn write_outputs(
         },
         "optimisation": {
             "start": fitted.start,
-            "toward_data": fitted.toward_data,
             "start_spectral_radius": fitted.start_spectral_radius,
             "start_speed_m_s": fitted.start_speed_m_s,
             "stages": fitted.stages,

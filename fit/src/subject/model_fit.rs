@@ -21,7 +21,7 @@ use crate::gait::design::{
 use crate::gait::{Gait, SolveError, solve_gait};
 use crate::optim::sqp::{IterationRecord, Start};
 use crate::poincare::NewtonOptions;
-use crate::subject::coordination::{MeasuredCoordination, RowConstraints, fit_bezier_row};
+use crate::subject::coordination::MeasuredCoordination;
 use serde::Serialize;
 
 /// The start gaits: (name, gait.json text). Stable compliant-touchdown gaits of Table 1's
@@ -124,10 +124,8 @@ pub struct ModelFit {
     pub gait: Gait,
     /// The library gait it started from.
     pub start: &'static str,
-    /// How far the start's patterns were moved toward the subject's fitted ones (0–1) with
-    /// the orbit staying periodic ([`toward_patterns`]).
-    pub toward_data: f64,
-    /// The start after the parameter continuation: its spectral radius and speed.
+    /// The start after the parameter continuation (before it is stabilised): spectral radius
+    /// and speed.
     pub start_spectral_radius: f64,
     pub start_speed_m_s: f64,
     pub stages: Vec<FitStage>,
@@ -283,96 +281,6 @@ pub fn tracking_rows(m: &MeasuredCoordination) -> [(Vec<f64>, Vec<f64>); 3] {
     ]
 }
 
-/// The patterns closest to the measured curves that the start's orbit can run: each row
-/// fitted by least squares to the measured (θ, y) in the start's own phase — its matched θ_s,
-/// α_0 and α_1 kept (the controller re-matches them at the swing start), θ_f the measured end
-/// of single support, the knee ending straight (the design's α_5 = 0) with coefficients ≥ 0
-/// (no hyperextension). `None` if a row cannot be fitted. (Keeping the start's θ_f instead, a
-/// swing may land before s = 1, was measured worse: the final stage then stalled 8e-5 m/s off
-/// the speed on a model session.)
-pub fn patterns_for_start(
-    start: &Gait,
-    rows: &[(Vec<f64>, Vec<f64>); 3],
-    m: &MeasuredCoordination,
-) -> Option<Coordination> {
-    let mut c = start.coordination.clone();
-    let targets = [
-        (&mut c.assisted, m.assisted.theta_end_rad, &rows[..2]),
-        (&mut c.unassisted, m.unassisted.theta_end_rad, &rows[2..]),
-    ];
-    for (k, (pattern, theta_f, rows)) in targets.into_iter().enumerate() {
-        let span = theta_f - pattern.theta_start_rad;
-        if span <= 0.0 {
-            return None;
-        }
-        for (j, (theta, y)) in rows.iter().enumerate() {
-            let knee = k == 0 && j == 1;
-            let a = &pattern.coefficients[j];
-            let degree = a.len() - 1;
-            let s: Vec<f64> = theta
-                .iter()
-                .map(|t| (t - pattern.theta_start_rad) / span)
-                .collect();
-            let constraints = RowConstraints {
-                start_value: Some(a[0]),
-                start_slope: Some(degree as f64 * (a[1] - a[0])),
-                end_value: knee.then_some(0.0),
-                end_slope: None,
-                bounds: Some(if knee { (0.0, 2.8) } else { (-2.0, 2.0) }),
-            };
-            pattern.coefficients[j] = fit_bezier_row(&s, y, degree, &constraints)
-                .ok()?
-                .coefficients;
-        }
-        pattern.theta_end_rad = theta_f;
-    }
-    Some(c)
-}
-
-/// The start moved toward the patterns fitted to the subject's data: the design vectors'
-/// pattern parts blended, z(λ) = (1 − λ) z_start + λ z_data, λ stepped by 1/`steps` (halved
-/// up to 4 times where Newton finds no periodic orbit), each fixed point from the last one.
-/// Returns the design vector and gait at the largest λ reached, and λ. A start far from the
-/// subject's own patterns leaves the least squares a long way to go through the design's
-/// constraints; a periodic orbit that already runs them is nearly its answer.
-pub fn toward_patterns(
-    model: &BipedParams,
-    start: &Gait,
-    data: &Coordination,
-    steps: usize,
-) -> (Vec<f64>, Gait, f64) {
-    let z0 = encode(&start.coordination, &start.fixed_point);
-    let z1 = encode(data, &start.fixed_point);
-    let gains = start.coordination.gains;
-    let (mut lam, mut h) = (0.0, 1.0 / steps.max(1) as f64);
-    let mut best = (z0.clone(), start.clone());
-    while lam < 1.0 && h >= 1.0 / (16.0 * steps.max(1) as f64) {
-        let next = (lam + h).min(1.0);
-        let mut z: Vec<f64> = z0
-            .iter()
-            .zip(&z1)
-            .map(|(a, b)| a + next * (b - a))
-            .collect();
-        z[crate::gait::design::Layout::SECTION].copy_from_slice(&best.1.fixed_point);
-        let (c, x) = crate::gait::design::decode(&z, gains);
-        match solve_gait(
-            *model,
-            &c,
-            &x,
-            start.run_options(),
-            &NewtonOptions::default(),
-        ) {
-            Ok(g) => {
-                z[crate::gait::design::Layout::SECTION].copy_from_slice(&g.fixed_point);
-                best = (z, g);
-                lam = next;
-            }
-            Err(_) => h *= 0.5,
-        }
-    }
-    (best.0, best.1, lam)
-}
-
 /// Restarts of the final stage from where it stopped infeasible.
 const FINAL_RESTARTS: usize = 2;
 
@@ -401,9 +309,34 @@ pub fn fit_model(
         step_length_m: Some((targets.step_length_m, settings.step_weight)),
         effort_weight: settings.effort_weight,
     };
-    let (mut z, g0, toward_data) = match patterns_for_start(&g0, &rows, measured) {
-        Some(d) => toward_patterns(&model, &g0, &d, settings.homotopy_steps),
-        None => (encode(&g0.coordination, &g0.fixed_point), g0, 0.0),
+    // Stabilise the start first, at its own speed and without the data, with the final bound
+    // from the first iteration: the fit then starts feasible and stays among stable orbits.
+    // (Reaching stability from the least-squares optimum of an unstable family stalled: the
+    // final stage stopped 4e-3–1e-2 above the bound on model sessions.)
+    let bound = 1.0 - settings.design.stability_margin;
+    let (carried_rho, carried_speed) = (g0.spectral_radius, g0.metrics.speed_m_s);
+    let z0 = encode(&g0.coordination, &g0.fixed_point);
+    let mut stabilise = GaitDesign::new(
+        model,
+        gains,
+        DesignSettings {
+            speed_m_s: g0.metrics.speed_m_s,
+            step_length_m: None,
+            impose_stability: true,
+            phase1_stability_cap: Some(bound),
+            ..settings.design
+        },
+    );
+    let (mut z, g0) = match design(
+        &mut stabilise,
+        &Start {
+            x: z0.clone(),
+            ..Start::default()
+        },
+        on_iteration,
+    ) {
+        Ok(o) => (o.sqp.x, o.gait),
+        Err(_) => (z0, g0),
     };
     let (v0, l0) = (g0.metrics.speed_m_s, g0.metrics.step_length_m);
     let change = ((targets.speed_m_s - v0) / v0)
@@ -431,6 +364,11 @@ pub fn fit_model(
                 speed_m_s: v,
                 step_length_m: None,
                 impose_stability: last,
+                phase1_stability_cap: if last {
+                    Some(bound)
+                } else {
+                    settings.design.phase1_stability_cap
+                },
                 ..settings.design
             },
         );
@@ -487,9 +425,8 @@ pub fn fit_model(
                             .map(|r| r.unwrap_or(f64::NAN)),
                         gait: o.gait,
                         start,
-                        toward_data,
-                        start_spectral_radius: g0.spectral_radius,
-                        start_speed_m_s: v0,
+                        start_spectral_radius: carried_rho,
+                        start_speed_m_s: carried_speed,
                         stages,
                         constraints: o.constraints,
                     });

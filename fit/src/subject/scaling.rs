@@ -276,11 +276,14 @@ pub struct StiffnessEstimate {
 }
 
 /// k of one stance: the peak of the force along the leg, F = GRF · (hip − CoP)/|hip − CoP|,
-/// over the leg's compression at that sample, l_touchdown − l. For a point-foot spring leg
-/// the GRF is along the leg and F = k (l0 − l), and the leg lands at l0, so this is exact; at
+/// over the leg's compression at that sample, l_rest − l, with l_rest the subject's leg length
+/// (`rest_length_m`, the usual k_leg = F_max / ΔL of spring-mass fits) or, without it, the
+/// hip–CoP distance at touchdown. For a point-foot spring leg the GRF is along the leg and
+/// F = k (l0 − l), so with l_rest = l0 this is exact, also for a leg that lands compressed (a
+/// bent knee, the thesis's map Γ), where the touchdown length underestimates ΔL; at
 /// mid-stance, where the force peaks, F ≈ the vertical GRF (the issue's "peak vertical force
 /// over compression"). `None` without a compression of at least 5 mm.
-pub fn stance_stiffness(s: &Stance) -> Option<f64> {
+pub fn stance_stiffness(s: &Stance, rest_length_m: Option<f64>) -> Option<f64> {
     let n = s.t_s.len();
     if n < 5 || s.hip_m.len() != n || s.cop_m.len() != n || s.grf_n.len() != n {
         return None;
@@ -290,7 +293,7 @@ pub fn stance_stiffness(s: &Stance) -> Option<f64> {
         let l = d[0].hypot(d[1]);
         (l, [d[0] / l, d[1] / l])
     };
-    let (l0, _) = leg(0);
+    let l0 = rest_length_m.unwrap_or_else(|| leg(0).0);
     let mut best: Option<(f64, f64)> = None;
     for i in 0..n {
         let (l, u) = leg(i);
@@ -304,9 +307,16 @@ pub fn stance_stiffness(s: &Stance) -> Option<f64> {
     (l0.is_finite() && dl >= 0.005 && f > 0.0).then(|| f / dl)
 }
 
-/// The median of the stances' estimates; `None` when no stance gives one.
-pub fn estimate_stiffness(stances: &[Stance]) -> Option<StiffnessEstimate> {
-    let mut ks: Vec<f64> = stances.iter().filter_map(stance_stiffness).collect();
+/// The median of the stances' estimates ([`stance_stiffness`] with `rest_length_m`); `None`
+/// when no stance gives one.
+pub fn estimate_stiffness(
+    stances: &[Stance],
+    rest_length_m: Option<f64>,
+) -> Option<StiffnessEstimate> {
+    let mut ks: Vec<f64> = stances
+        .iter()
+        .filter_map(|s| stance_stiffness(s, rest_length_m))
+        .collect();
     if ks.is_empty() {
         return None;
     }
@@ -406,12 +416,13 @@ pub fn trial_stiffness(
     trial: &gaitlab_ingest::trial::Trial,
     lab: &gaitlab_ingest::session::Lab,
     analysis: &gaitlab_analysis::pipeline::TrialAnalysis,
+    rest_length_m: Option<f64>,
 ) -> Option<StiffnessEstimate> {
     let stances: Vec<Stance> = gaitlab_ingest::trial::Side::BOTH
         .iter()
         .flat_map(|&side| stances_from_trial(trial, lab, analysis, side))
         .collect();
-    let e = estimate_stiffness(&stances)?;
+    let e = estimate_stiffness(&stances, rest_length_m)?;
     let (lo, hi) = PLAUSIBLE_STIFFNESS_N_M;
     (e.stiffness_n_m >= lo && e.stiffness_n_m <= hi).then_some(e)
 }

@@ -176,15 +176,15 @@ fn stiffness_of_a_synthetic_slip_stance_is_recovered() {
     // is k to rounding.
     let a = slip_stance(18_000.0, 70.0, 0.95, 0.3, [1.1, -0.2]);
     assert!(a.t_s.len() > 500, "{}", a.t_s.len());
-    let k = stance_stiffness(&a).unwrap();
+    let k = stance_stiffness(&a, None).unwrap();
     assert!((k / 18_000.0 - 1.0).abs() < 1e-9, "{k}");
     // the median of three stances (18, 24, 30 kN/m); a stance without data is rejected
     let b = slip_stance(24_000.0, 70.0, 0.95, 0.25, [1.0, -0.1]);
     let c = slip_stance(30_000.0, 70.0, 0.95, 0.25, [1.0, -0.1]);
-    let e = estimate_stiffness(&[a, b, c, Stance::default()]).unwrap();
+    let e = estimate_stiffness(&[a, b, c, Stance::default()], None).unwrap();
     assert!((e.stiffness_n_m / 24_000.0 - 1.0).abs() < 1e-9, "{e:?}");
     assert_eq!((e.per_stance_n_m.len(), e.rejected), (3, 1));
-    assert!(estimate_stiffness(&[Stance::default()]).is_none());
+    assert!(estimate_stiffness(&[Stance::default()], None).is_none());
 }
 
 #[test]
@@ -221,7 +221,7 @@ fn stiffness_of_the_simulated_biped_is_recovered_from_its_samples() {
     st.hip_m.insert(0, [toe[0], toe[1] + 1.0]);
     st.cop_m.insert(0, toe);
     st.grf_n.insert(0, [0.0, 0.0]);
-    let k = stance_stiffness(&st).unwrap();
+    let k = stance_stiffness(&st, None).unwrap();
     assert!((k / 20_000.0 - 1.0).abs() < 1e-6, "{k}");
 }
 
@@ -248,15 +248,67 @@ fn stiffness_from_the_sample_session_s01() {
             st.iter().all(|s| s.t_s.len() > 500),
             "a stance at 2 kHz lasts > 0.25 s"
         );
-        eprintln!("{side:?}: {:?}", estimate_stiffness(&st));
+        eprintln!("{side:?}: {:?}", estimate_stiffness(&st, None));
     }
     // The synthetic subject's hip and forces do not come from a spring (docs/sample-data.md),
     // so there is no true k: the estimate is only checked to be a walking leg's (measured:
     // 7.5 kN/m, the left side's 11 stances; no right stance has ≥ 5 mm of hip-CoP
     // compression at its force peak) and used in place of the fallback
     // (20 kN/m · 58/80 / 0.875 m = 16.6 kN/m).
-    let e = trial_stiffness(&trial, &session.config.lab, &a).unwrap();
+    let e = trial_stiffness(&trial, &session.config.lab, &a, None).unwrap();
     assert!((5_000.0..=60_000.0).contains(&e.stiffness_n_m), "{e:?}");
+    // Against the standing leg length (as `gaitlab fit` estimates it) every stance of both
+    // sides compresses (measured: 23 stances, 16.1–18.9 kN/m, median 17.0 kN/m, near the
+    // fallback's 16.6: the touchdown length above misses the compression at the heel strike).
+    let l0 = scale_subject(&session.config.subject, None)
+        .unwrap()
+        .params
+        .rest_length_m;
+    let e = trial_stiffness(&trial, &session.config.lab, &a, Some(l0)).unwrap();
+    assert_eq!(e.rejected, 0);
+    assert!((15_000.0..=20_000.0).contains(&e.stiffness_n_m), "{e:?}");
     let s = scale_subject(&session.config.subject, Some(e.stiffness_n_m)).unwrap();
     assert_eq!(s.stiffness_source, "estimated");
+}
+
+#[test]
+fn stiffness_of_a_leg_landing_compressed_needs_the_rest_length() {
+    // The round trip's generator (a compliant-touchdown gait whose assisted leg lands with
+    // the knee bent, the thesis's map Γ: its spring starts compressed): the assisted leg's
+    // stance from its samples, AI → AL (DS1, US, DS2).
+    let path =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../tests/data/fit/w70_gait.json");
+    let g = crate::gait::Gait::load(&path).unwrap();
+    let dy = Dynamics::new(g.model);
+    let ctrl = g.coordination_controller();
+    let opts = RunOptions {
+        sample_period_s: 0.0005,
+        steps: 2,
+        ..g.run_options()
+    };
+    let r = Simulator::new(&dy, &ctrl, opts).run(&g.fixed_point);
+    assert!(r.failure.is_none());
+    let mut st = Stance::default();
+    for s in r
+        .samples
+        .iter()
+        .skip_while(|s| s.phase == PhaseName::AS)
+        .take_while(|s| s.phase != PhaseName::AS)
+    {
+        let toe = [
+            s.x_hip_m - s.r_assisted_m * s.phi_thigh_rad.sin(),
+            s.y_hip_m - s.r_assisted_m * s.phi_thigh_rad.cos(),
+        ];
+        st.t_s.push(s.t_s);
+        st.hip_m.push([s.x_hip_m, s.y_hip_m]);
+        st.cop_m.push(toe);
+        st.grf_n.push([s.grf_assisted_x_n, s.grf_assisted_y_n]);
+    }
+    let k = g.model.stiffness_n_m;
+    // against l0 the estimate is the spring's k (to the samples' rounding, as above)
+    let exact = stance_stiffness(&st, Some(g.model.rest_length_m)).unwrap();
+    assert!((exact / k - 1.0).abs() < 1e-6, "{exact} vs {k}");
+    // against the touchdown length it overestimates: the landing compression is missed
+    let biased = stance_stiffness(&st, None).unwrap();
+    assert!(biased / k - 1.0 > 0.05, "{biased} vs {k}");
 }
