@@ -103,7 +103,7 @@ pub const PHASE1_STABILITY_CAP: f64 = 1.25;
 /// One SQP stage of the fit.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct FitStage {
-    /// `continuation` or `final`.
+    /// `stabilise` (the start at its own speed, without the data), `continuation` or `final`.
     pub kind: &'static str,
     pub speed_m_s: f64,
     pub step_length_m: f64,
@@ -111,7 +111,8 @@ pub struct FitStage {
     pub stability: bool,
     /// SQP iterations (both design phases).
     pub iterations: usize,
-    /// Largest constraint violation at its end (scaled as in the problem).
+    /// Largest constraint violation at its end (scaled as in the problem; NaN when the solve
+    /// could not run; null in JSON).
     pub violation: f64,
     /// Wall time [s].
     pub seconds: f64,
@@ -327,14 +328,33 @@ pub fn fit_model(
             ..settings.design
         },
     );
-    let (mut z, g0) = match design(
-        &mut stabilise,
-        &Start {
-            x: z0.clone(),
-            ..Start::default()
+    let t = std::time::Instant::now();
+    let count = std::sync::atomic::AtomicUsize::new(0);
+    let counted = |r: &IterationRecord| {
+        count.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        on_iteration(r)
+    };
+    let start_from = Start {
+        x: z0.clone(),
+        ..Start::default()
+    };
+    let outcome = design(&mut stabilise, &start_from, &counted);
+    let mut stages = vec![FitStage {
+        kind: "stabilise",
+        speed_m_s: g0.metrics.speed_m_s,
+        step_length_m: g0.metrics.step_length_m,
+        stability: true,
+        iterations: count.load(std::sync::atomic::Ordering::Relaxed),
+        violation: match &outcome {
+            Ok(o) => crate::optim::sqp::violation_inf(&o.sqp.value),
+            Err(DesignError::Infeasible { violation, .. }) => *violation,
+            Err(_) => f64::NAN,
         },
-        on_iteration,
-    ) {
+        seconds: t.elapsed().as_secs_f64(),
+    }];
+    // where the stabilisation fails the fit goes on from the carried start (its later stages
+    // cap ρ and the last one bounds it)
+    let (mut z, g0) = match outcome {
         Ok(o) => (o.sqp.x, o.gait),
         Err(_) => (z0, g0),
     };
@@ -343,7 +363,6 @@ pub fn fit_model(
         .abs()
         .max(((targets.step_length_m - l0) / l0).abs());
     let n = (change / settings.max_stage_change).ceil().max(1.0) as usize;
-    let mut stages = Vec::new();
     // the final stage is restarted from where it stopped, up to twice (a solve can end early
     // when the domain's edge is within a finite-difference step, SqpStatus::GradientFailed;
     // a restart's first gradient is taken at a different anchor)
