@@ -5,18 +5,18 @@
 use super::Figure;
 use super::style::{self, DrawResult, LegendEntry};
 use gaitlab_analysis::pipeline::{SideCycles, TrialAnalysis};
+use gaitlab_analysis::strides::MeanCycle;
 use gaitlab_fit::subject::model_fit::SimulatedCycle;
 use gaitlab_ingest::trial::Side;
 use plotters::prelude::*;
 
-type Pick<T> = fn(&T) -> &[f64];
-
-/// One panel: caption, y-axis title, measured curve, simulated curve, 0 inside the range.
+/// One panel: caption, y-axis title, measured mean cycle, simulated curve, 0 inside the
+/// range.
 type Panel = (
     &'static str,
     &'static str,
-    Pick<SideCycles>,
-    Pick<SimulatedCycle>,
+    fn(&SideCycles) -> &MeanCycle,
+    fn(&SimulatedCycle) -> &[f64],
     bool,
 );
 
@@ -24,42 +24,32 @@ const PANELS: [Panel; 4] = [
     (
         "Hip (+ flexion)",
         "Hip flexion (deg)",
-        |c| &c.hip_flexion_deg.mean,
+        |c| &c.hip_flexion_deg,
         |s| &s.hip_flexion_deg,
         false,
     ),
     (
         "Knee (+ flexion)",
         "Knee flexion (deg)",
-        |c| &c.knee_flexion_deg.mean,
+        |c| &c.knee_flexion_deg,
         |s| &s.knee_flexion_deg,
         false,
     ),
     (
         "Vertical GRF",
         "Vertical GRF (BW)",
-        |c| &c.vertical_grf_bw.mean,
+        |c| &c.vertical_grf_bw,
         |s| &s.vertical_grf_bw,
         true,
     ),
     (
         "AP GRF (+ forward)",
         "AP GRF (BW)",
-        |c| &c.ap_grf_bw.mean,
+        |c| &c.ap_grf_bw,
         |s| &s.ap_grf_bw,
         true,
     ),
 ];
-
-/// SDs of the measured curves, in the order of [`PANELS`].
-fn sd(c: &SideCycles, k: usize) -> &[f64] {
-    match k {
-        0 => &c.hip_flexion_deg.sd,
-        1 => &c.knee_flexion_deg.sd,
-        2 => &c.vertical_grf_bw.sd,
-        _ => &c.ap_grf_bw.sd,
-    }
-}
 
 /// File name of the figure inside the fit's `figures/`.
 pub const FILE: &str = "fit_cycle.png";
@@ -108,13 +98,14 @@ pub fn fit_cycle(
             ],
         )?;
         let areas = body.split_evenly((1, PANELS.len()));
-        for (k, ((cap, ydesc, pm, ps, zero), area)) in PANELS.iter().zip(&areas).enumerate() {
+        for ((cap, ydesc, pm, ps, zero), area) in PANELS.iter().zip(&areas) {
             let s = ps(sim);
             let band: Vec<(f64, f64, f64)> = measured
                 .map(|c| {
-                    pm(c)
+                    let m = pm(c);
+                    m.mean
                         .iter()
-                        .zip(sd(c, k))
+                        .zip(&m.sd)
                         .map(|(&m, &d)| (m - d.max(0.0), m, m + d.max(0.0)))
                         .collect()
                 })

@@ -127,6 +127,25 @@ impl BipedParams {
         self.total_mass() * self.gravity_m_s2
     }
 
+    /// These parameters with the SLIP leg's mass, COM (from the hip) and inertia about its COM
+    /// set to the straight two-link leg's (parallel-axis theorem), which makes the swap exact
+    /// ([`Self::swap_is_exact`]).
+    pub fn with_slip_as_straight_leg(self) -> Self {
+        let (mt, ms) = (self.thigh_mass_kg, self.shank_mass_kg);
+        let (lt, ct, cs) = (self.thigh_length_m, self.thigh_com_m, self.shank_com_m);
+        let m = mt + ms;
+        let c = (mt * ct + ms * (lt + cs)) / m;
+        Self {
+            slip_mass_kg: m,
+            slip_com_m: c,
+            slip_inertia_kg_m2: self.thigh_inertia_kg_m2
+                + mt * (c - ct).powi(2)
+                + self.shank_inertia_kg_m2
+                + ms * (lt + cs - c).powi(2),
+            ..self
+        }
+    }
+
     /// Whether the straight two-link leg has exactly the SLIP leg's mass distribution (same
     /// mass, COM and inertia about the hip), which makes the AL change of representation
     /// energy-conserving.

@@ -15,8 +15,8 @@
 use crate::biped::BipedParams;
 use crate::control::Coordination;
 use crate::gait::design::{
-    ConstraintRow, DesignError, DesignSettings, GaitDesign, StabilityMeasure, Tracking, design,
-    encode,
+    ConstraintRow, DesignError, DesignOutcome, DesignSettings, GaitDesign, StabilityMeasure,
+    Tracking, design, encode,
 };
 use crate::gait::{Gait, SolveError, solve_gait};
 use crate::optim::sqp::{IterationRecord, Start};
@@ -181,7 +181,7 @@ pub fn similar_model(p: &BipedParams, l: f64, m: f64) -> BipedParams {
 /// them), so the swap stays exact along the way.
 pub fn blend_models(a: &BipedParams, b: &BipedParams, lam: f64) -> BipedParams {
     let f = |u: f64, v: f64| u + lam * (v - u);
-    let mut p = BipedParams {
+    BipedParams {
         hip_mass_kg: f(a.hip_mass_kg, b.hip_mass_kg),
         thigh_mass_kg: f(a.thigh_mass_kg, b.thigh_mass_kg),
         shank_mass_kg: f(a.shank_mass_kg, b.shank_mass_kg),
@@ -195,16 +195,8 @@ pub fn blend_models(a: &BipedParams, b: &BipedParams, lam: f64) -> BipedParams {
         rest_length_m: f(a.rest_length_m, b.rest_length_m),
         fall_height_m: f(a.fall_height_m, b.fall_height_m),
         ..*b
-    };
-    let (mt, ms) = (p.thigh_mass_kg, p.shank_mass_kg);
-    let c = (mt * p.thigh_com_m + ms * (p.thigh_length_m + p.shank_com_m)) / (mt + ms);
-    p.slip_mass_kg = mt + ms;
-    p.slip_com_m = c;
-    p.slip_inertia_kg_m2 = p.thigh_inertia_kg_m2
-        + mt * (p.thigh_com_m - c).powi(2)
-        + p.shank_inertia_kg_m2
-        + ms * (p.thigh_length_m + p.shank_com_m - c).powi(2);
-    p
+    }
+    .with_slip_as_straight_leg()
 }
 
 /// Speed and step length in leg lengths and Froude units: (v / √(g l0), L / l0).
@@ -282,6 +274,43 @@ pub fn tracking_rows(m: &MeasuredCoordination) -> [(Vec<f64>, Vec<f64>); 3] {
     ]
 }
 
+/// One design solve from `z` with its stage's record (`kind`, the speed and stability of the
+/// problem's settings, the target step length, iterations, the largest violation at its end —
+/// NaN when the solve could not run — and wall time).
+fn run_stage(
+    kind: &'static str,
+    step_length_m: f64,
+    problem: &mut GaitDesign,
+    z: &[f64],
+    on_iteration: &(dyn Fn(&IterationRecord) + Sync),
+) -> (Result<DesignOutcome, DesignError>, FitStage) {
+    let t = std::time::Instant::now();
+    let count = std::sync::atomic::AtomicUsize::new(0);
+    let counted = |r: &IterationRecord| {
+        count.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        on_iteration(r)
+    };
+    let from = Start {
+        x: z.to_vec(),
+        ..Start::default()
+    };
+    let outcome = design(problem, &from, &counted);
+    let stage = FitStage {
+        kind,
+        speed_m_s: problem.settings.speed_m_s,
+        step_length_m,
+        stability: problem.settings.impose_stability,
+        iterations: count.load(std::sync::atomic::Ordering::Relaxed),
+        violation: match &outcome {
+            Ok(o) => crate::optim::sqp::violation_inf(&o.sqp.value),
+            Err(DesignError::Infeasible { violation, .. }) => *violation,
+            Err(_) => f64::NAN,
+        },
+        seconds: t.elapsed().as_secs_f64(),
+    };
+    (outcome, stage)
+}
+
 /// Restarts of the final stage from where it stopped infeasible.
 const FINAL_RESTARTS: usize = 2;
 
@@ -302,9 +331,8 @@ pub fn fit_model(
         },
     )?;
     let gains = g0.coordination.gains;
-    let rows = tracking_rows(measured);
     let tracking = Tracking {
-        rows: rows.clone(),
+        rows: tracking_rows(measured),
         joint_weight: settings.joint_weight,
         stance_pct: Some((targets.stance_pct, settings.stance_weight)),
         step_length_m: Some((targets.step_length_m, settings.step_weight)),
@@ -328,30 +356,14 @@ pub fn fit_model(
             ..settings.design
         },
     );
-    let t = std::time::Instant::now();
-    let count = std::sync::atomic::AtomicUsize::new(0);
-    let counted = |r: &IterationRecord| {
-        count.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-        on_iteration(r)
-    };
-    let start_from = Start {
-        x: z0.clone(),
-        ..Start::default()
-    };
-    let outcome = design(&mut stabilise, &start_from, &counted);
-    let mut stages = vec![FitStage {
-        kind: "stabilise",
-        speed_m_s: g0.metrics.speed_m_s,
-        step_length_m: g0.metrics.step_length_m,
-        stability: true,
-        iterations: count.load(std::sync::atomic::Ordering::Relaxed),
-        violation: match &outcome {
-            Ok(o) => crate::optim::sqp::violation_inf(&o.sqp.value),
-            Err(DesignError::Infeasible { violation, .. }) => *violation,
-            Err(_) => f64::NAN,
-        },
-        seconds: t.elapsed().as_secs_f64(),
-    }];
+    let (outcome, first) = run_stage(
+        "stabilise",
+        g0.metrics.step_length_m,
+        &mut stabilise,
+        &z0,
+        on_iteration,
+    );
+    let mut stages = vec![first];
     // where the stabilisation fails the fit goes on from the carried start (its later stages
     // cap ρ and the last one bounds it)
     let (mut z, g0) = match outcome {
@@ -395,18 +407,8 @@ pub fn fit_model(
             step_length_m: Some((l, settings.step_weight)),
             ..tracking.clone()
         });
-        let t = std::time::Instant::now();
-        let from = Start {
-            x: z.clone(),
-            ..Start::default()
-        };
-        let count = std::sync::atomic::AtomicUsize::new(0);
-        let counted = |r: &IterationRecord| {
-            count.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-            on_iteration(r)
-        };
-        let outcome = design(&mut problem, &from, &counted);
-        let iterations = count.load(std::sync::atomic::Ordering::Relaxed);
+        let kind = if last { "final" } else { "continuation" };
+        let (outcome, stage) = run_stage(kind, l, &mut problem, &z, on_iteration);
         if std::env::var_os("GAITLAB_FIT_DEBUG").is_some() {
             match &outcome {
                 Ok(o) => eprintln!(
@@ -422,19 +424,8 @@ pub fn fit_model(
                 Err(e) => eprintln!("stage {k}/{n}: {e}"),
             }
         }
-        let mut stage = FitStage {
-            kind: if last { "final" } else { "continuation" },
-            speed_m_s: v,
-            step_length_m: l,
-            stability: last,
-            iterations,
-            violation: 0.0,
-            seconds: 0.0,
-        };
         match outcome {
             Ok(o) => {
-                stage.violation = crate::optim::sqp::violation_inf(&o.sqp.value);
-                stage.seconds = t.elapsed().as_secs_f64();
                 stages.push(stage);
                 if last {
                     return Ok(ModelFit {
@@ -453,11 +444,7 @@ pub fn fit_model(
                 z = o.sqp.x;
             }
             // a continuation stage may end short of its targets: the next starts from there
-            Err(DesignError::Infeasible {
-                z: zi, violation, ..
-            }) if !last || restarts < FINAL_RESTARTS => {
-                stage.violation = violation;
-                stage.seconds = t.elapsed().as_secs_f64();
+            Err(DesignError::Infeasible { z: zi, .. }) if !last || restarts < FINAL_RESTARTS => {
                 stages.push(stage);
                 z = zi;
                 if last {

@@ -196,15 +196,12 @@ pub fn scale(
     let c_s = WINTER_SHANK.com_from_proximal * ls;
     let j_t = m_t * (WINTER_THIGH.gyration_about_com * lt).powi(2);
     let j_s = m_s * (WINTER_SHANK.gyration_about_com * ls).powi(2);
-    let m_leg = m_t + m_s;
-    let c_leg = (m_t * c_t + m_s * (lt + c_s)) / m_leg;
-    let j_leg = j_t + m_t * (c_leg - c_t).powi(2) + j_s + m_s * (lt + c_s - c_leg).powi(2);
     let k = match stiffness_n_m {
         Some(k) => check_stiffness(k)?,
         None => fallback_stiffness_n_m(m, leg),
     };
     let params = BipedParams {
-        hip_mass_kg: m - 2.0 * m_leg,
+        hip_mass_kg: m - 2.0 * (m_t + m_s),
         thigh_mass_kg: m_t,
         shank_mass_kg: m_s,
         thigh_length_m: lt,
@@ -213,14 +210,12 @@ pub fn scale(
         shank_inertia_kg_m2: j_s,
         thigh_com_m: c_t,
         shank_com_m: c_s,
-        slip_mass_kg: m_leg,
-        slip_inertia_kg_m2: j_leg,
-        slip_com_m: c_leg,
         stiffness_n_m: k,
         rest_length_m: leg,
         fall_height_m: FALL_HEIGHT_OF_LEG * leg,
         ..BipedParams::default()
-    };
+    }
+    .with_slip_as_straight_leg();
     params.validate().map_err(|_| ScalingError::Invalid {
         name: "params",
         value: f64::NAN,

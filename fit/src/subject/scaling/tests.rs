@@ -203,17 +203,10 @@ fn stiffness_of_the_simulated_biped_is_recovered_from_its_samples() {
     assert!(r.failure.is_none());
     // the unassisted leg is in stance from the start (AS) through DS1 and DS2 after US: take
     // the samples until the unassisted swing starts
-    let mut st = Stance::default();
-    for s in r.samples.iter().take_while(|s| s.phase != PhaseName::US) {
-        let toe = [
-            s.x_hip_m - s.r_unassisted_m * s.phi_unassisted_rad.sin(),
-            s.y_hip_m - s.r_unassisted_m * s.phi_unassisted_rad.cos(),
-        ];
-        st.t_s.push(s.t_s);
-        st.hip_m.push([s.x_hip_m, s.y_hip_m]);
-        st.cop_m.push(toe);
-        st.grf_n.push([s.grf_unassisted_x_n, s.grf_unassisted_y_n]);
-    }
+    let mut st = stance_of(
+        r.samples.iter().take_while(|s| s.phase != PhaseName::US),
+        false,
+    );
     // this stance starts at AL (mid-stance of the U leg), so the leg length at its first
     // sample is not l0: prepend the touchdown state (r = l0, foot at the same toe)
     let toe = st.cop_m[0];
@@ -288,22 +281,13 @@ fn stiffness_of_a_leg_landing_compressed_needs_the_rest_length() {
     };
     let r = Simulator::new(&dy, &ctrl, opts).run(&g.fixed_point);
     assert!(r.failure.is_none());
-    let mut st = Stance::default();
-    for s in r
-        .samples
-        .iter()
-        .skip_while(|s| s.phase == PhaseName::AS)
-        .take_while(|s| s.phase != PhaseName::AS)
-    {
-        let toe = [
-            s.x_hip_m - s.r_assisted_m * s.phi_thigh_rad.sin(),
-            s.y_hip_m - s.r_assisted_m * s.phi_thigh_rad.cos(),
-        ];
-        st.t_s.push(s.t_s);
-        st.hip_m.push([s.x_hip_m, s.y_hip_m]);
-        st.cop_m.push(toe);
-        st.grf_n.push([s.grf_assisted_x_n, s.grf_assisted_y_n]);
-    }
+    let st = stance_of(
+        r.samples
+            .iter()
+            .skip_while(|s| s.phase == PhaseName::AS)
+            .take_while(|s| s.phase != PhaseName::AS),
+        true,
+    );
     let k = g.model.stiffness_n_m;
     // against l0 the estimate is the spring's k (to the samples' rounding, as above)
     let exact = stance_stiffness(&st, Some(g.model.rest_length_m)).unwrap();
@@ -311,4 +295,34 @@ fn stiffness_of_a_leg_landing_compressed_needs_the_rest_length() {
     // against the touchdown length it overestimates: the landing compression is missed
     let biased = stance_stiffness(&st, None).unwrap();
     assert!(biased / k - 1.0 > 0.05, "{biased} vs {k}");
+}
+
+/// A leg's stance from simulated samples: hip, its point foot hip − r (sin φ, cos φ) as the
+/// CoP, its GRF (the assisted leg in stance is the SLIP at φ_thigh, r_assisted).
+fn stance_of<'a>(
+    samples: impl Iterator<Item = &'a crate::biped::Sample>,
+    assisted: bool,
+) -> Stance {
+    let mut st = Stance::default();
+    for s in samples {
+        let (r, phi, grf) = if assisted {
+            (
+                s.r_assisted_m,
+                s.phi_thigh_rad,
+                [s.grf_assisted_x_n, s.grf_assisted_y_n],
+            )
+        } else {
+            (
+                s.r_unassisted_m,
+                s.phi_unassisted_rad,
+                [s.grf_unassisted_x_n, s.grf_unassisted_y_n],
+            )
+        };
+        st.t_s.push(s.t_s);
+        st.hip_m.push([s.x_hip_m, s.y_hip_m]);
+        st.cop_m
+            .push([s.x_hip_m - r * phi.sin(), s.y_hip_m - r * phi.cos()]);
+        st.grf_n.push(grf);
+    }
+    st
 }
