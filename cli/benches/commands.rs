@@ -84,20 +84,48 @@ fn process_one_session(b: divan::Bencher) {
     });
 }
 
+/// `gaitlab run` on all of sample_data without fitting (issue #4: ≤ 10 s).
 #[divan::bench(sample_count = 5)]
 fn run_all_sample_data(b: divan::Bencher) {
     let data = Path::new(env!("CARGO_MANIFEST_DIR")).join("../sample_data");
+    run_sessions(b, &[data], "process,report");
+}
+
+/// `gaitlab run` through every stage on the bundled synthetic subjects (issue #4's target is
+/// all of sample_data ≤ 5 min; opensim_subject01, a real subject, does not fit yet).
+#[divan::bench(sample_count = 1, sample_size = 1)]
+fn run_synthetic_subjects_with_fitting(b: divan::Bencher) {
+    let sessions = Path::new(env!("CARGO_MANIFEST_DIR")).join("../sample_data/sessions");
+    let folders: Vec<PathBuf> = ["S01", "S02", "S03"].map(|s| sessions.join(s)).to_vec();
+    run_sessions(b, &folders, "process,fit,export,report");
+}
+
+fn run_sessions(b: divan::Bencher, folders: &[PathBuf], stages: &str) {
     let out = tempfile::tempdir().unwrap();
     b.bench(|| {
         let st = Command::new(bin())
-            .args([
-                "run",
-                data.to_str().unwrap(),
-                "--out",
-                out.path().to_str().unwrap(),
-                "--force",
-                "--quiet",
-            ])
+            .arg("run")
+            .args(folders)
+            .args(["--stages", stages, "--out"])
+            .arg(out.path())
+            .args(["--force", "--quiet"])
+            .status()
+            .unwrap();
+        assert!(st.success());
+    });
+}
+
+/// `gaitlab fit` on one bundled subject (issue #3: ≤ 3 min on 2 cores).
+#[divan::bench(args = ["S01", "S02", "S03"], sample_count = 1, sample_size = 1)]
+fn fit_bundled_subject(b: divan::Bencher, id: &str) {
+    let session = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../sample_data/sessions")
+        .join(id);
+    let out = tempfile::tempdir().unwrap();
+    b.bench(|| {
+        let st = Command::new(bin())
+            .args(["fit", session.to_str().unwrap(), "--quiet", "--out"])
+            .arg(out.path().join("fit"))
             .status()
             .unwrap();
         assert!(st.success());

@@ -1,19 +1,24 @@
 //! The per-session pipeline of `gaitlab process` and `gaitlab run`, and the batch around it:
 //! load every session, refuse duplicate ids, then per session (in parallel) read every
-//! trial, analyse, and run the requested stages — `process` (summary.json and the tables)
-//! and `report` (figures/*.png and report.html).
+//! trial, analyse, and run the requested stages — `process` (summary.json and the tables),
+//! `fit` (the model fit, `fit/`), `export` (the fitted controller, `export/`) and `report`
+//! (figures/*.png and report.html).
 //!
 //! One session's failure is its own: it is returned as that session's outcome, never a panic
-//! or an early exit of the batch. `run` also skips a session whose inputs are unchanged since
-//! the outputs were written (a content hash kept in `DIR/<id>/.inputs-hash`), unless forced.
+//! or an early exit of the batch. `run` also keeps a stage's outputs when the session's inputs
+//! are unchanged since they were written (a content hash kept in `DIR/<id>/.inputs-hash`),
+//! unless forced; the export is redone whenever the fit was.
 
 use crate::atomic;
+use crate::controller_export;
 use crate::figures::{self, SessionFigures};
 use crate::report;
+use crate::subject_fit;
 use crate::tables::Table;
 use gaitlab_analysis::pipeline::{
     AnalysisSettings, SessionSummary, TrialAnalysis, analyse_trial, summarise_session,
 };
+use gaitlab_fit::export::DEFAULT_SETPOINT_RATE_HZ;
 use gaitlab_ingest::read::read_trial;
 use gaitlab_ingest::session::{Session, SessionError, load_session};
 use gaitlab_ingest::trial::Side;
@@ -25,14 +30,19 @@ use std::collections::{BTreeMap, BTreeSet, HashMap};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-/// The stages that exist, in the order they run.
-pub const STAGES: [&str; 2] = ["process", "report"];
+/// The stages that exist, in the order they run: the report comes last so it can show the
+/// fit and the exported controller parameters.
+pub const STAGES: [&str; 4] = ["process", "fit", "export", "report"];
 
 /// Which stages to run.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
 pub struct Stages {
     /// summary.json and the tables.
     pub process: bool,
+    /// The model fit (fit/: subject_fit.json, gait.json, Fig. 9, Table 2).
+    pub fit: bool,
+    /// The controller export of the fitted gait (export/: controller.json, CSV, MCAP).
+    pub export: bool,
     /// figures/*.png and report.html.
     pub report: bool,
 }
@@ -40,19 +50,20 @@ pub struct Stages {
 impl Stages {
     pub const PROCESS: Stages = Stages {
         process: true,
+        fit: false,
+        export: false,
         report: false,
     };
 
     /// Parses a comma-separated list such as `process,report`; an unknown or empty list is
     /// an error naming the valid stages.
     pub fn parse(list: &str) -> Result<Stages, String> {
-        let mut s = Stages {
-            process: false,
-            report: false,
-        };
+        let mut s = Stages::default();
         for name in list.split(',').map(str::trim).filter(|n| !n.is_empty()) {
             match name {
                 "process" => s.process = true,
+                "fit" => s.fit = true,
+                "export" => s.export = true,
                 "report" => s.report = true,
                 other => {
                     return Err(format!(
@@ -79,6 +90,8 @@ impl Stages {
     fn has(&self, name: &str) -> bool {
         match name {
             "process" => self.process,
+            "fit" => self.fit,
+            "export" => self.export,
             "report" => self.report,
             _ => false,
         }
@@ -127,6 +140,9 @@ pub struct SessionOutcome {
     /// The session's summary.json as written (or as kept on disk when unchanged).
     #[serde(skip)]
     pub summary: Option<serde_json::Value>,
+    /// The session's fit/subject_fit.json, when the fit is current (made from these inputs).
+    #[serde(skip)]
+    pub fit: Option<serde_json::Value>,
 }
 
 impl SessionOutcome {
@@ -141,6 +157,7 @@ impl SessionOutcome {
             stages: BTreeMap::new(),
             seconds: t0.elapsed().as_secs_f64(),
             summary: None,
+            fit: None,
         }
     }
 
@@ -245,6 +262,10 @@ fn process_session(
     {
         outcome.status = "ok";
         outcome.summary = Some(summary);
+        outcome.fit = st
+            .has("fit")
+            .then(|| read_json(&dir.join(FIT_DIR).join("subject_fit.json")))
+            .flatten();
         outcome.stages = requested.iter().map(|s| (*s, "unchanged")).collect();
         if opts.stages.report {
             outcome.report = Some(dir.join("report.html"));
@@ -290,6 +311,10 @@ fn process_session(
     // a stage that runs replaces its entry.
     let mut current: BTreeMap<String, BTreeSet<String>> =
         stamp.map(|s| s.outputs).unwrap_or_default();
+    // a stage made from these same inputs is kept unless forced (the fit takes minutes)
+    let kept = |current: &BTreeMap<String, BTreeSet<String>>, stage: &str| {
+        !opts.force && current.contains_key(stage)
+    };
     if opts.stages.process {
         tracker.step("summary.json and tables");
         match write_outputs(&dir, &summary, &analyses) {
@@ -304,6 +329,81 @@ fn process_session(
             }
         }
     }
+    let mut fit_written = false;
+    if opts.stages.fit {
+        tracker.step("model fit");
+        if kept(&current, "fit") {
+            outcome.stages.insert("fit", "unchanged");
+        } else {
+            let fit_dir = dir.join(FIT_DIR);
+            let bar = tracker.bar.clone();
+            let progress = move |r: &gaitlab_fit::optim::sqp::IterationRecord| {
+                if let Some(b) = &bar {
+                    b.set_message(format!("model fit: iteration {}", r.iteration));
+                }
+            };
+            let r = subject_fit::default_trial(session)
+                .and_then(|t| subject_fit::fit_session(session, t, None, &fit_dir, &progress));
+            match r {
+                Ok(_) => {
+                    fit_written = true;
+                    outcome.stages.insert("fit", "written");
+                    current.insert("fit".into(), in_folder(FIT_DIR, &subject_fit::FIT_FILES));
+                }
+                Err(e) => {
+                    outcome.errors.push(format!("fit: {e}"));
+                    let files = (fit_dir.as_path(), &subject_fit::FIT_FILES[..]);
+                    drop_stage("fit", "failed", files, &mut outcome, &mut current);
+                }
+            }
+        }
+    }
+    if opts.stages.export {
+        tracker.step("controller export");
+        let export_dir = dir.join(EXPORT_DIR);
+        if kept(&current, "export") && !fit_written {
+            outcome.stages.insert("export", "unchanged");
+        } else if !current.contains_key("fit") {
+            // after a failed fit its error says why
+            let status = if outcome.stages.get("fit") == Some(&"failed") {
+                "skipped"
+            } else {
+                outcome.errors.push(format!(
+                    "export: no fitted gait from these inputs in {}; add the fit stage \
+                     (--stages fit,export)",
+                    dir.join(FIT_DIR).display()
+                ));
+                "failed"
+            };
+            let files = (export_dir.as_path(), &controller_export::EXPORT_FILES[..]);
+            drop_stage("export", status, files, &mut outcome, &mut current);
+        } else {
+            let gait = dir.join(FIT_DIR).join("gait.json");
+            match controller_export::export_gait(&gait, &export_dir, DEFAULT_SETPOINT_RATE_HZ) {
+                Ok(_) => {
+                    outcome.stages.insert("export", "written");
+                    current.insert(
+                        "export".into(),
+                        in_folder(EXPORT_DIR, &controller_export::EXPORT_FILES),
+                    );
+                }
+                Err(e) => {
+                    outcome.errors.push(format!("export: {e}"));
+                    let files = (export_dir.as_path(), &controller_export::EXPORT_FILES[..]);
+                    drop_stage("export", "failed", files, &mut outcome, &mut current);
+                }
+            }
+        }
+    }
+    // the fit and export as the report shows them: only those made from these inputs
+    let fit = current
+        .contains_key("fit")
+        .then(|| read_json(&dir.join(FIT_DIR).join("subject_fit.json")))
+        .flatten();
+    let controller = current
+        .contains_key("export")
+        .then(|| read_json(&dir.join(EXPORT_DIR).join("controller.json")))
+        .flatten();
     if opts.stages.report {
         tracker.step("figures and report.html");
         let data_links = current.contains_key("process");
@@ -314,6 +414,10 @@ fn process_session(
             &analyses,
             &outcome.errors,
             data_links,
+            ModelOutputs {
+                fit: fit.as_ref(),
+                controller: controller.as_ref(),
+            },
         ) {
             Ok(written) => {
                 outcome.stages.insert("report", "written");
@@ -327,6 +431,7 @@ fn process_session(
             }
         }
     }
+    outcome.fit = fit;
     if outcome.errors.is_empty() {
         outcome.status = "ok";
         if let Some(h) = hash {
@@ -344,6 +449,39 @@ fn process_session(
     outcome.summary = serde_json::to_value(&summary).ok();
     outcome.seconds = t0.elapsed().as_secs_f64();
     outcome
+}
+
+/// The session's sub-folders of the fit and export stages.
+pub const FIT_DIR: &str = "fit";
+pub const EXPORT_DIR: &str = "export";
+
+/// `files` of a stage that writes into `folder`, relative to the session's output folder.
+fn in_folder(folder: &str, files: &[&str]) -> BTreeSet<String> {
+    files.iter().map(|f| format!("{folder}/{f}")).collect()
+}
+
+/// Marks a stage that did not produce its outputs (`failed`, `skipped`): no longer current,
+/// and its files left by an earlier run removed, so no output outlives the inputs it was made
+/// from. `files` are the stage's folder and its files there.
+fn drop_stage(
+    stage: &'static str,
+    status: &'static str,
+    (dir, files): (&Path, &[&str]),
+    outcome: &mut SessionOutcome,
+    current: &mut BTreeMap<String, BTreeSet<String>>,
+) {
+    outcome.stages.insert(stage, status);
+    current.remove(stage);
+    for f in files {
+        let p = dir.join(f);
+        if let Err(e) = std::fs::remove_file(&p)
+            && e.kind() != std::io::ErrorKind::NotFound
+        {
+            outcome
+                .errors
+                .push(format!("cannot remove the stale {}: {e}", p.display()));
+        }
+    }
 }
 
 fn read_json(path: &Path) -> Option<serde_json::Value> {
@@ -472,6 +610,13 @@ fn write_outputs(
     Ok(files)
 }
 
+/// The fit's subject_fit.json and the export's controller.json as a report shows them (each
+/// only when current: made from the same inputs).
+struct ModelOutputs<'a> {
+    fit: Option<&'a serde_json::Value>,
+    controller: Option<&'a serde_json::Value>,
+}
+
 /// Draws the figures into `dir/figures/` and writes `dir/report.html`; returns the files
 /// written, relative to `dir`. PNGs left in `figures/` by an earlier run of other trials are
 /// removed, so the folder always matches the report.
@@ -482,7 +627,9 @@ fn write_report(
     analyses: &Analyses,
     errors: &[String],
     data_links: bool,
+    model: ModelOutputs<'_>,
 ) -> Result<Vec<String>, String> {
+    let ModelOutputs { fit, controller } = model;
     let figs: SessionFigures = figures::session_figures(summary, analyses)?;
     let fig_dir = dir.join("figures");
     let mut files = Vec::new();
@@ -513,6 +660,11 @@ fn write_report(
         figures: &figs,
         errors,
         data_links,
+        fit,
+        controller,
+        fit_figure: fit
+            .is_some()
+            .then(|| dir.join(FIT_DIR).join("figures/fit_cycle.png")),
     })?;
     let path = dir.join("report.html");
     atomic::write_file(&path, html.as_bytes())
@@ -734,20 +886,28 @@ mod tests {
 
     #[test]
     fn stages_parse_and_name_the_valid_ones() {
+        let s = Stages::parse("report,process,export").unwrap();
         assert_eq!(
-            Stages::parse("report,process").unwrap(),
+            s,
             Stages {
                 process: true,
+                fit: false,
+                export: true,
                 report: true
             }
         );
+        assert_eq!(s.names(), ["process", "export", "report"]);
         assert_eq!(Stages::parse(" process ").unwrap(), Stages::PROCESS);
-        let e = Stages::parse("process,fit").unwrap_err();
+        let e = Stages::parse("process,fitt").unwrap_err();
         assert!(
-            e.contains("\"fit\"") && e.contains("process, report"),
+            e.contains("\"fitt\"") && e.contains("process, fit, export, report"),
             "{e}"
         );
-        assert!(Stages::parse("").unwrap_err().contains("process, report"));
+        assert!(
+            Stages::parse("")
+                .unwrap_err()
+                .contains("process, fit, export, report")
+        );
     }
 
     #[test]

@@ -9,8 +9,10 @@
 mod atomic;
 mod batch;
 mod commands;
+mod controller_export;
 mod figures;
 mod report;
+mod subject_fit;
 mod tables;
 
 use clap::{Parser, Subcommand};

@@ -151,6 +151,8 @@ fn reports_and_index_load_in_chromium_without_console_errors_and_show_their_figu
     let sessions = sample_data().join("sessions");
     let o = gaitlab(&[
         "run",
+        "--stages",
+        "process,report",
         sessions.join("S01").to_str().unwrap(),
         sessions.join("opensim_subject01").to_str().unwrap(),
         broken.to_str().unwrap(),

@@ -36,6 +36,8 @@ fn run_reports_every_good_session_and_the_cause_of_every_broken_one() {
     let out = root.path().join("out");
     let o = gaitlab(&[
         "run",
+        "--stages",
+        "process,report",
         sample_data().to_str().unwrap(),
         broken_root.to_str().unwrap(),
         "--out",
@@ -216,6 +218,8 @@ fn markup_in_ids_and_trial_names_is_escaped_and_links_still_resolve() {
     let out = root.path().join("out");
     let o = gaitlab(&[
         "run",
+        "--stages",
+        "process,report",
         session.to_str().unwrap(),
         "--out",
         out.to_str().unwrap(),
@@ -261,15 +265,11 @@ fn unchanged_sessions_are_skipped_until_an_input_or_force_changes() {
     copy_dir(&sample_data().join("sessions/opensim_subject01"), &session);
     let out = root.path().join("out");
     let run = |extra: &[&str]| {
-        let mut args = vec![
-            "run",
-            session.to_str().unwrap(),
-            "--out",
-            out.to_str().unwrap(),
-            "--json",
-            "--jobs",
-            "1",
-        ];
+        let mut args = vec!["run", session.to_str().unwrap()];
+        if !extra.contains(&"--stages") {
+            args.extend(["--stages", "process,report"]);
+        }
+        args.extend(["--out", out.to_str().unwrap(), "--json", "--jobs", "1"]);
         args.extend_from_slice(extra);
         let o = gaitlab(&args);
         assert_eq!(
@@ -349,7 +349,7 @@ fn stages_jobs_and_quiet_are_checked_and_honoured() {
         "--out",
         out.to_str().unwrap(),
         "--stages",
-        "process,fit",
+        "process,fitt",
     ]);
     assert_eq!(
         o.status.code(),
@@ -358,13 +358,15 @@ fn stages_jobs_and_quiet_are_checked_and_honoured() {
     );
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(
-        err.contains("\"fit\"") && err.contains("process, report"),
+        err.contains("\"fitt\"") && err.contains("process, fit, export, report"),
         "{err}"
     );
     assert!(!out.exists(), "nothing is written after a usage error");
 
     let o = gaitlab(&[
         "run",
+        "--stages",
+        "process,report",
         s.to_str().unwrap(),
         "--out",
         out.to_str().unwrap(),
@@ -408,7 +410,14 @@ fn stages_jobs_and_quiet_are_checked_and_honoured() {
     );
 
     // Without --quiet and off a terminal: progress as plain log lines, then the table.
-    let o = gaitlab(&["run", s.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+    let o = gaitlab(&[
+        "run",
+        "--stages",
+        "process,report",
+        s.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
     assert_eq!(o.status.code(), Some(0));
     let (stdout, stderr) = (
         String::from_utf8_lossy(&o.stdout),

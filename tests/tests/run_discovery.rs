@@ -9,6 +9,8 @@ fn run_finds_and_accepts_every_bundled_session() {
     let out = out_dir.path().join("out");
     let o = gaitlab(&[
         "run",
+        "--stages",
+        "process,report",
         sample_data().to_str().unwrap(),
         "--out",
         out.to_str().unwrap(),
@@ -79,6 +81,8 @@ fn a_broken_session_is_reported_and_the_others_still_run() {
     let out = root.path().join("results");
     let o = gaitlab(&[
         "run",
+        "--stages",
+        "process,report",
         root.path().to_str().unwrap(),
         "--out",
         out.to_str().unwrap(),
@@ -125,6 +129,8 @@ fn run_refuses_to_write_into_an_input_folder() {
     let inside = s.join("out");
     let o = gaitlab(&[
         "run",
+        "--stages",
+        "process,report",
         s.to_str().unwrap(),
         "--out",
         inside.to_str().unwrap(),
@@ -139,6 +145,8 @@ fn run_on_a_path_without_sessions_is_a_usage_error() {
     let d = tempfile::tempdir().unwrap();
     let o = gaitlab(&[
         "run",
+        "--stages",
+        "process,report",
         d.path().to_str().unwrap(),
         "--out",
         d.path().join("o").to_str().unwrap(),

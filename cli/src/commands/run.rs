@@ -1,16 +1,17 @@
 //! `gaitlab run`: discover session folders and take each through the pipeline's stages.
 //!
-//! Stages built so far: `process` (ingest + analysis, tables, per-session summary.json) and
-//! `report` (figures and report.html). One bad session never stops the others: each is
+//! The stages, in run order: `process` (ingest + analysis, tables, per-session summary.json),
+//! `fit` (the model fitted to the Baseline, `<id>/fit/`), `export` (the fitted controller,
+//! `<id>/export/`) and `report` (figures and report.html, with the fit and the controller's
+//! parameters when those are current). One bad session never stops the others: each is
 //! reported with its cause in `DIR/summary.json`, `DIR/index.html` and on stderr, and the exit
-//! code is 2. Sessions whose inputs are unchanged since their outputs were written are kept
-//! (content hash, docs/outputs.md) unless `--force`. Later stages (fit, export) land here as
-//! they are built.
+//! code is 2. A stage whose inputs are unchanged since its outputs were written is kept
+//! (content hash, docs/outputs.md) unless `--force`.
 
 use super::{Failure, Outcome};
 use crate::atomic;
 use crate::batch::{BatchOptions, Feedback, SessionOutcome, Stages, run_sessions};
-use crate::report::index::{IndexEntry, render_index, report_link};
+use crate::report::index::{IndexEntry, render_index, report_link, session_link};
 use gaitlab_analysis::pipeline::AnalysisSettings;
 use gaitlab_ingest::session::discover_sessions;
 use serde::Serialize;
@@ -25,8 +26,10 @@ pub struct RunArgs {
     /// Output folder (never inside an input session folder).
     #[arg(long)]
     pub out: PathBuf,
-    /// The stages to run, comma-separated, in any order: process (summary.json, tables),
-    /// report (figures, report.html).
+    /// The stages to run, comma-separated, in any order (they run as process, fit, export,
+    /// report): process (summary.json, tables), fit (the model fitted to the Baseline, fit/;
+    /// minutes per session), export (the fitted controller, export/), report (figures,
+    /// report.html). Default: process,report.
     #[arg(long, default_value = "process,report")]
     pub stages: String,
     /// Sessions processed at once (default: one per CPU core).
@@ -50,6 +53,9 @@ struct BatchEntry<'a> {
     outcome: &'a SessionOutcome,
     #[serde(skip_serializing_if = "Option::is_none")]
     summary: Option<&'a serde_json::Value>,
+    /// The model fit's headline (fit/subject_fit.json has the rest).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    fit: Option<serde_json::Value>,
 }
 
 #[derive(Serialize)]
@@ -152,6 +158,7 @@ pub fn run(args: &RunArgs) -> Result<Outcome, Failure> {
             .map(|o| BatchEntry {
                 outcome: o,
                 summary: o.summary.as_ref(),
+                fit: o.fit.as_ref().map(fit_headline),
             })
             .collect(),
         pooled: pool(
@@ -183,6 +190,18 @@ pub fn run(args: &RunArgs) -> Result<Outcome, Failure> {
             summary: o.summary.as_ref(),
             seconds: o.seconds,
             skipped: o.unchanged(),
+            fit: o.fit.as_ref(),
+            fit_link: o
+                .fit
+                .as_ref()
+                .and(o.id.as_deref())
+                .map(|id| session_link(id, "fit/subject_fit.json")),
+            controller_link: o
+                .stages
+                .get("export")
+                .filter(|s| matches!(**s, "written" | "unchanged"))
+                .and(o.id.as_deref())
+                .map(|id| session_link(id, "export/controller.json")),
         })
         .collect();
     let html = render_index(&entries, &stages.names()).map_err(Failure::Input)?;
@@ -211,6 +230,20 @@ pub fn run(args: &RunArgs) -> Result<Outcome, Failure> {
         Outcome::AllOk
     } else {
         Outcome::SomeFailed
+    })
+}
+
+/// What summary.json holds of a session's fit: the trial, the measured and simulated metrics
+/// and their differences, the gait's stability, and where the full record is.
+fn fit_headline(f: &serde_json::Value) -> serde_json::Value {
+    serde_json::json!({
+        "file": "fit/subject_fit.json",
+        "trial": f["trial"],
+        "assisted_side": f["assisted_side"],
+        "metrics": f["metrics"],
+        "residuals_pct": f["residuals"]["metrics_pct"],
+        "spectral_radius": f["gait"]["spectral_radius"],
+        "fixed_point_residual": f["gait"]["fixed_point_residual"],
     })
 }
 

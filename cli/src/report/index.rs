@@ -23,6 +23,11 @@ pub struct IndexEntry<'a> {
     pub seconds: f64,
     /// The session's inputs were unchanged and its outputs were kept from an earlier run.
     pub skipped: bool,
+    /// The session's subject_fit.json, when its fit is current.
+    pub fit: Option<&'a Value>,
+    /// Links to the fit's and the export's main files (relative to the index), when current.
+    pub fit_link: Option<String>,
+    pub controller_link: Option<String>,
 }
 
 #[derive(Serialize)]
@@ -37,6 +42,9 @@ struct Row {
     trials: Vec<String>,
     speeds: String,
     correlation: String,
+    fit: String,
+    fit_link: Option<String>,
+    controller_link: Option<String>,
     time: String,
 }
 
@@ -52,6 +60,12 @@ struct View {
 /// The link from the index to a session's report: the id percent-encoded as one URL path
 /// segment, so an id with `#`, `?` or `%` still names its folder.
 pub fn report_link(id: &str) -> String {
+    session_link(id, "report.html")
+}
+
+/// The link from the index to a file of a session's output folder (`file` is a relative
+/// path of plain segments).
+pub fn session_link(id: &str, file: &str) -> String {
     let segment: String = id
         .bytes()
         .map(|b| {
@@ -62,7 +76,7 @@ pub fn report_link(id: &str) -> String {
             }
         })
         .collect();
-    format!("{segment}/report.html")
+    format!("{segment}/{file}")
 }
 
 /// Renders `index.html`; `stages` are the stages this run was asked for.
@@ -128,6 +142,23 @@ fn row(e: &IndexEntry<'_>) -> Row {
             }
         })
         .unwrap_or_else(|| "–".into());
+    let fit = e
+        .fit
+        .map(|fit| {
+            let r = &fit["residuals"]["metrics_pct"];
+            let pct = |k: &str| match r[k].as_f64() {
+                Some(x) if x.is_finite() => format!("{x:+.1} %"),
+                _ => "–".into(),
+            };
+            format!(
+                "speed {}, cadence {}, step {}; ρ {}",
+                pct("speed_m_s"),
+                pct("cadence_steps_min"),
+                pct("step_length_m"),
+                num(f(&fit["gait"]["spectral_radius"]), 3)
+            )
+        })
+        .unwrap_or_else(|| "–".into());
     Row {
         id: e.id.map(String::from).unwrap_or_else(|| "–".into()),
         folder: e.folder.display().to_string(),
@@ -143,6 +174,9 @@ fn row(e: &IndexEntry<'_>) -> Row {
         trials,
         speeds,
         correlation,
+        fit,
+        fit_link: e.fit_link.clone(),
+        controller_link: e.controller_link.clone(),
         time: if e.skipped {
             "–".into()
         } else {
@@ -179,6 +213,9 @@ mod tests {
             summary: Some(&summary),
             seconds: 0.5,
             skipped: false,
+            fit: None,
+            fit_link: None,
+            controller_link: None,
         }];
         let html = render_index(&entries, &["process", "report"]).unwrap();
         assert!(

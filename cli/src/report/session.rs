@@ -25,6 +25,12 @@ pub struct ReportInput<'a> {
     pub errors: &'a [String],
     /// Link summary.json and the tables: only when they were written from these same inputs.
     pub data_links: bool,
+    /// The session's fit/subject_fit.json, when the fit is current.
+    pub fit: Option<&'a serde_json::Value>,
+    /// The session's export/controller.json, when the export is current.
+    pub controller: Option<&'a serde_json::Value>,
+    /// The fit's Fig. 9 PNG (fit/figures/fit_cycle.png), when the fit is current.
+    pub fit_figure: Option<std::path::PathBuf>,
 }
 
 #[derive(Serialize)]
@@ -136,6 +142,27 @@ struct View {
     trials: Vec<TrialSection>,
     session_warnings: Vec<String>,
     data_links: bool,
+    fit: Option<FitView>,
+    controller: Option<ControllerView>,
+}
+
+/// The model fit's section: Table 2 (measured against simulated), the gait, the residuals and
+/// Fig. 9.
+#[derive(Serialize)]
+struct FitView {
+    trial: String,
+    table: SimpleTable,
+    gait: Vec<KeyValue>,
+    model: Vec<KeyValue>,
+    residuals: Vec<KeyValue>,
+    figure: Option<FigureView>,
+}
+
+/// The exported controller's parameters.
+#[derive(Serialize)]
+struct ControllerView {
+    rows: Vec<KeyValue>,
+    swings: SimpleTable,
 }
 
 /// Renders `report.html`.
@@ -353,6 +380,279 @@ fn view(input: &ReportInput<'_>) -> View {
         trials,
         session_warnings,
         data_links: input.data_links,
+        fit: input.fit.map(|f| fit_view(f, input.fit_figure.as_deref())),
+        controller: input.controller.map(controller_view),
+    }
+}
+
+/// A number of a JSON document, formatted, or "–".
+fn jnum(v: &serde_json::Value, digits: usize) -> String {
+    num(v.as_f64(), digits)
+}
+
+/// A PNG's size in pixels from its IHDR chunk (PNG spec §11.2.2: bytes 16–23 of every PNG).
+fn png_size(png: &[u8]) -> Option<(u32, u32)> {
+    let be = |b: &[u8]| u32::from_be_bytes([b[0], b[1], b[2], b[3]]);
+    (png.len() >= 24 && png.starts_with(b"\x89PNG\r\n\x1a\n") && &png[12..16] == b"IHDR")
+        .then(|| (be(&png[16..20]), be(&png[20..24])))
+}
+
+fn fit_view(f: &serde_json::Value, figure: Option<&std::path::Path>) -> FitView {
+    let (m, s, r) = (
+        &f["metrics"]["measured"],
+        &f["metrics"]["simulated"],
+        &f["residuals"]["metrics_pct"],
+    );
+    let rows = [
+        ("Speed", "m/s", "speed_m_s", 3),
+        ("Cadence", "steps/min", "cadence_steps_min", 1),
+        ("Step length", "m", "step_length_m", 3),
+        ("Stance", "% of cycle", "stance_pct", 1),
+        ("Peak hip flexion (assisted)", "deg", "peak_hip_deg", 1),
+        ("Peak knee flexion (assisted)", "deg", "peak_knee_deg", 1),
+    ]
+    .into_iter()
+    .map(|(label, unit, key, d)| {
+        vec![
+            label.to_string(),
+            unit.to_string(),
+            jnum(&m[key], d),
+            jnum(&s[key], d),
+            jnum(&r[key], 1),
+        ]
+    })
+    .collect();
+    let g = &f["gait"];
+    let u = &g["peak_torque_nm"];
+    let o = &f["optimisation"];
+    let gait = vec![
+        kv(
+            "Stability",
+            format!(
+                "spectral radius of the return map's Jacobian ρ = {} (stable below 1)",
+                jnum(&g["spectral_radius"], 4)
+            ),
+        ),
+        kv(
+            "Fixed point",
+            format!(
+                "residual |P(x) − x| = {:.1e}",
+                g["fixed_point_residual"].as_f64().unwrap_or(f64::NAN)
+            ),
+        ),
+        kv(
+            "Peak torques",
+            format!(
+                "assisted hip {} N m, assisted knee {} N m, unassisted hip {} N m",
+                jnum(&u["hip_assisted_nm"], 1),
+                jnum(&u["knee_assisted_nm"], 1),
+                jnum(&u["hip_unassisted_nm"], 1)
+            ),
+        ),
+        kv(
+            "Optimisation",
+            format!(
+                "from the library gait {} (ρ {} at {} m/s once carried to the subject), {} stages, {} s",
+                o["start"].as_str().unwrap_or("–"),
+                jnum(&o["start_spectral_radius"], 3),
+                jnum(&o["start_speed_m_s"], 3),
+                o["stages"].as_array().map_or(0, Vec::len),
+                jnum(&o["seconds"], 0)
+            ),
+        ),
+    ];
+    let md = &f["model"];
+    let src = &f["model_sources"];
+    let model = vec![
+        kv(
+            "Segments",
+            format!(
+                "hip (trunk) {} kg; thigh {} m, {} kg; shank {} m, {} kg; leg rest length {} m",
+                jnum(&md["hip_mass_kg"], 2),
+                jnum(&md["thigh_length_m"], 3),
+                jnum(&md["thigh_mass_kg"], 2),
+                jnum(&md["shank_length_m"], 3),
+                jnum(&md["shank_mass_kg"], 2),
+                jnum(&md["rest_length_m"], 3)
+            ),
+        ),
+        kv(
+            "Leg stiffness",
+            format!(
+                "{} kN/m ({})",
+                num(md["stiffness_n_m"].as_f64().map(|k| k / 1000.0), 2),
+                src["stiffness"].as_str().unwrap_or("–")
+            ),
+        ),
+        kv(
+            "Sources",
+            format!(
+                "scaling {}; thigh {}, shank {}, leg {}; touchdown {}",
+                src["scaling"].as_str().unwrap_or("–"),
+                src["lengths"]["thigh"].as_str().unwrap_or("–"),
+                src["lengths"]["shank"].as_str().unwrap_or("–"),
+                src["lengths"]["leg"].as_str().unwrap_or("–"),
+                src["touchdown"].as_str().unwrap_or("–")
+            ),
+        ),
+    ];
+    let c = &f["residuals"]["coordination_rms_deg"];
+    let oc = &f["residuals"]["over_cycle_rms"];
+    let residuals = vec![
+        kv(
+            "Coordination patterns (RMS against the measured θ-curves)",
+            format!(
+                "assisted hip {}°, assisted knee {}°, unassisted hip {}°",
+                jnum(&c["assisted_hip"], 2),
+                jnum(&c["assisted_knee"], 2),
+                jnum(&c["unassisted_hip"], 2)
+            ),
+        ),
+        kv(
+            "Over the gait cycle (RMS against the measured mean)",
+            format!(
+                "assisted hip {}°, knee {}°; vertical GRF {} BW (assisted), {} BW (unassisted); AP GRF {} BW, {} BW",
+                jnum(&oc["assisted_hip_flexion_deg"], 2),
+                jnum(&oc["assisted_knee_flexion_deg"], 2),
+                jnum(&oc["assisted_vertical_grf_bw"], 3),
+                jnum(&oc["unassisted_vertical_grf_bw"], 3),
+                jnum(&oc["assisted_ap_grf_bw"], 3),
+                jnum(&oc["unassisted_ap_grf_bw"], 3)
+            ),
+        ),
+    ];
+    let figure = figure.and_then(|p| {
+        let png = std::fs::read(p).ok()?;
+        let (w, h) = png_size(&png)?;
+        Some(FigureView {
+            title: "Model against the subject over the gait cycle (thesis Fig. 9)".into(),
+            caption: format!(
+                "The fitted gait's assisted leg (hip and knee flexion, vertical and AP GRF) against the {} side's measured mean ± 1 SD, 0 % = its heel strike.",
+                f["assisted_side"].as_str().unwrap_or("assisted")
+            ),
+            src: format!(
+                "data:image/png;base64,{}",
+                base64::engine::general_purpose::STANDARD.encode(&png)
+            ),
+            file: "fit/figures/fit_cycle.png".into(),
+            width: w / crate::figures::style::SCALE,
+            height: h / crate::figures::style::SCALE,
+        })
+    });
+    FitView {
+        trial: f["trial"].as_str().unwrap_or("–").to_string(),
+        table: SimpleTable {
+            head: ["Quantity", "Unit", "Measured", "Model", "Difference %"]
+                .map(String::from)
+                .to_vec(),
+            rows,
+        },
+        gait,
+        model,
+        residuals,
+        figure,
+    }
+}
+
+fn controller_view(c: &serde_json::Value) -> ControllerView {
+    let co = &c["coordination"];
+    let sp = &c["setpoint"];
+    let gains = |g: &serde_json::Value| {
+        format!(
+            "Kp {}, Kd {}, ε {}",
+            jnum(&g["kp"], 3),
+            jnum(&g["kd"], 3),
+            jnum(&g["epsilon"], 4)
+        )
+    };
+    let rows = vec![
+        kv(
+            "File",
+            format!(
+                "export/controller.json ({} version {}); nominal trajectories in export/nominal_assisted.csv, export/nominal_unassisted.csv and export/nominal.mcap",
+                c["schema"].as_str().unwrap_or("–"),
+                c["format_version"]
+            ),
+        ),
+        kv(
+            "Units",
+            "angles rad, angular velocity rad/s, torque N m, time s",
+        ),
+        kv("Coordination control gains", gains(&co["gains"])),
+        kv(
+            "Torque limit",
+            match c["torque_limit_nm"].as_f64() {
+                Some(u) => format!("{u:.0} N m"),
+                None => "none (the gait's peaks are listed per joint in controller.json)".into(),
+            },
+        ),
+        kv(
+            "Set-point strategy",
+            format!(
+                "{} + {} nominal samples at {} Hz (zero-order hold), gains {}",
+                sp["assisted"]["samples"],
+                sp["unassisted"]["samples"],
+                jnum(&sp["rate_hz"], 0),
+                gains(&sp["gains"])
+            ),
+        ),
+        kv(
+            "Nominal gait",
+            format!(
+                "{} m/s, {} steps/min, ρ {}",
+                jnum(&c["gait"]["speed_m_s"], 3),
+                jnum(&c["gait"]["cadence_steps_min"], 1),
+                jnum(&c["gait"]["spectral_radius"], 4)
+            ),
+        ),
+    ];
+    let mut swing_rows = Vec::new();
+    for sw in co["swings"].as_array().into_iter().flatten() {
+        let pv = &sw["phase_variable"];
+        let joints: Vec<&str> = sw["joints"]
+            .as_array()
+            .into_iter()
+            .flatten()
+            .filter_map(|j| j.as_str())
+            .collect();
+        for (j, coeffs) in joints
+            .iter()
+            .zip(sw["coefficients_rad"].as_array().into_iter().flatten())
+        {
+            swing_rows.push(vec![
+                sw["swing"].as_str().unwrap_or("–").to_string(),
+                j.to_string(),
+                format!(
+                    "{} from {} to {} rad",
+                    pv["angle"].as_str().unwrap_or("–"),
+                    jnum(&pv["theta_start_rad"], 4),
+                    jnum(&pv["theta_end_rad"], 4)
+                ),
+                sw["bezier_degree"].to_string(),
+                coeffs
+                    .as_array()
+                    .into_iter()
+                    .flatten()
+                    .map(|x| jnum(x, 4))
+                    .collect::<Vec<_>>()
+                    .join(", "),
+            ]);
+        }
+    }
+    ControllerView {
+        rows,
+        swings: SimpleTable {
+            head: [
+                "Swing",
+                "Joint",
+                "Phase variable",
+                "Bézier degree",
+                "Coefficients (rad)",
+            ]
+            .map(String::from)
+            .to_vec(),
+            rows: swing_rows,
+        },
     }
 }
 

@@ -17,4 +17,7 @@ pub mod solve;
 
 pub use file::{GAIT_FORMAT_VERSION, Gait, GaitError};
 pub use metrics::{GaitMetrics, PeakTorques, cycle_metrics};
-pub use solve::{SolveError, evaluate_frozen, freeze_run, reference_gait, solve_gait};
+pub use solve::{
+    SolveError, evaluate_frozen, freeze_run, reference_gait, shift_landing, solve_gait,
+    solve_gait_at_speed,
+};

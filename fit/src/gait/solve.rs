@@ -137,6 +137,88 @@ pub fn reference_gait() -> Result<Gait, SolveError> {
     )
 }
 
+/// Both hip rows' landing end (their last two Bézier coefficients: the landing value and the
+/// slope into it) moved by `delta` [rad]: each swing leg lands `delta` further forward.
+pub fn shift_landing(c: &mut Coordination, delta: f64) {
+    for row in [
+        &mut c.assisted.coefficients[0],
+        &mut c.unassisted.coefficients[0],
+    ] {
+        let n = row.len();
+        row[n - 1] += delta;
+        row[n - 2] += delta;
+    }
+}
+
+/// [`solve_gait`] at a given mean speed: the fixed point and the offset δ of both landing
+/// angles ([`shift_landing`]) that make the cycle's mean speed `speed_m_s`, by Newton on
+/// (x, δ) from (`guess`, `delta0`); returns the gait (patterns shifted by δ and frozen) and δ.
+///
+/// Why: a stable gait's speed is its least damped mode (a real eigenvalue near 1: 0.987 on
+/// docs/results/stable_compliant_110_w70_gait.json), so with the patterns held the fixed point
+/// moves ×1/(1 − λ) for a change of the model and the plain Newton loses it within 0.1 % of the
+/// leg stiffness (measured); holding the speed takes that mode out of the solve.
+pub fn solve_gait_at_speed(
+    model: BipedParams,
+    coordination: &Coordination,
+    guess: &[f64; 4],
+    delta0: f64,
+    speed_m_s: f64,
+    opts: RunOptions,
+    newton: &NewtonOptions,
+) -> Result<(Gait, f64), SolveError> {
+    let dy = Dynamics::new(model);
+    let shifted = |delta: f64| {
+        let mut c = coordination.clone();
+        shift_landing(&mut c, delta);
+        c
+    };
+    // z = (x, δ) ↦ (P(x), δ + speed − v): its fixed points are the periodic gaits at speed v
+    let map = |z: &[f64]| -> Result<Vec<f64>, Failure> {
+        let ctrl = Controller::Coordination(shifted(z[4]));
+        // the return map's run (Simulator::return_map), with its speed
+        let o = RunOptions {
+            steps: 2,
+            sample_period_s: 0.0,
+            hip_deviation_pct: 0.0,
+            knee_deviation_deg: 0.0,
+            ..opts
+        };
+        let r = Simulator::new(&dy, &ctrl, o).run(&[z[0], z[1], z[2], z[3]]);
+        if let Some(f) = r.failure {
+            return Err(f);
+        }
+        let end = r.sections.last().copied().unwrap_or([f64::NAN; 4]);
+        let t: f64 = r.steps.iter().map(|s| s.step_time_s).sum();
+        let d: f64 = r.steps.iter().map(|s| s.step_length_m).sum();
+        Ok(vec![
+            end[0],
+            end[1],
+            end[2],
+            end[3],
+            z[4] + d / t - speed_m_s,
+        ])
+    };
+    let z0 = [guess[0], guess[1], guess[2], guess[3], delta0];
+    let fp = crate::poincare::fixed_point_parallel(
+        &map,
+        &z0,
+        &NewtonOptions {
+            final_jacobian: false,
+            ..*newton
+        },
+    )?;
+    let delta = fp.x[4];
+    let gait = solve_gait(
+        model,
+        &shifted(delta),
+        &[fp.x[0], fp.x[1], fp.x[2], fp.x[3]],
+        opts,
+        newton,
+    )?;
+    Ok((gait, delta))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -188,5 +270,50 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(e.contains("line 2"), "{e}");
+    }
+
+    /// (x, δ) at the gait's own speed is the gait itself (δ = 0); 0.5 % slower it is another
+    /// periodic gait walking exactly that speed, its landing angles moved.
+    #[test]
+    fn a_gait_solved_at_a_speed_walks_that_speed() {
+        let g = Gait::from_json(
+            include_str!("../../../docs/results/stable_compliant_110_w70_gait.json"),
+            "library",
+        )
+        .unwrap();
+        let newton = NewtonOptions::default();
+        let v = g.metrics.speed_m_s;
+        let (same, d) = solve_gait_at_speed(
+            g.model,
+            &g.coordination,
+            &g.fixed_point,
+            0.0,
+            v,
+            g.run_options(),
+            &newton,
+        )
+        .unwrap();
+        assert!(d.abs() < 1e-9, "{d}");
+        for i in 0..4 {
+            assert!((same.fixed_point[i] - g.fixed_point[i]).abs() < 1e-9);
+        }
+        let slower = 0.995 * v;
+        let (h, d) = solve_gait_at_speed(
+            g.model,
+            &g.coordination,
+            &g.fixed_point,
+            0.0,
+            slower,
+            g.run_options(),
+            &newton,
+        )
+        .unwrap();
+        assert!(h.fixed_point_residual < 1e-9, "{}", h.fixed_point_residual);
+        assert!(
+            (h.metrics.speed_m_s - slower).abs() < 1e-8,
+            "{}",
+            h.metrics.speed_m_s
+        );
+        assert!(d.abs() > 1e-4, "the landing angles moved: δ = {d}");
     }
 }

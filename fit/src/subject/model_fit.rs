@@ -12,21 +12,23 @@
 //! continuation without the stability bound (an unstable orbit's design is better conditioned
 //! in the reduced space, `gait::nested`), and last the design at the subject's targets with it.
 
-use crate::biped::BipedParams;
-use crate::control::Coordination;
+use crate::biped::{BipedParams, RunOptions};
+use crate::control::{Coordination, Gains};
 use crate::gait::design::{
-    ConstraintRow, DesignError, DesignOutcome, DesignSettings, GaitDesign, StabilityMeasure,
-    Tracking, design, encode,
+    ACCEPT_VIOLATION, ConstraintRow, DesignError, DesignOutcome, DesignSettings, GaitDesign,
+    StabilityMeasure, Tracking, decode, design, encode,
 };
-use crate::gait::{Gait, SolveError, solve_gait};
+use crate::gait::{Gait, SolveError, evaluate_frozen, solve_gait, solve_gait_at_speed};
 use crate::optim::sqp::{IterationRecord, Start};
 use crate::poincare::NewtonOptions;
 use crate::subject::coordination::MeasuredCoordination;
 use serde::Serialize;
 
-/// The start gaits: (name, gait.json text). Stable compliant-touchdown gaits of Table 1's
-/// model (docs/RESULTS.md).
-pub const LIBRARY: [(&str, &str); 2] = [
+/// The start gaits: (name, gait.json text). Stable compliant-touchdown gaits: of Table 1's
+/// model at 0.96 and 0.865 m/s (docs/RESULTS.md, docs/results/compliant_design.sh), and of
+/// Winter's 70 kg, 1.75 m model at 1.10 m/s with 0.60 m steps, a human's Froude speed and
+/// step (docs/results/compliant_110_design.sh).
+pub const LIBRARY: [(&str, &str); 3] = [
     (
         "stable_compliant_096",
         include_str!("../../../docs/results/stable_compliant_096_gait.json"),
@@ -34,6 +36,10 @@ pub const LIBRARY: [(&str, &str); 2] = [
     (
         "stable_compliant_0865",
         include_str!("../../../docs/results/stable_compliant_0865_gait.json"),
+    ),
+    (
+        "stable_compliant_110_w70",
+        include_str!("../../../docs/results/stable_compliant_110_w70_gait.json"),
     ),
 ];
 
@@ -97,7 +103,7 @@ impl Default for ModelFitSettings {
     }
 }
 
-/// The cap on the spectral radius of every stage before the final bound (ρ ≤ 0.98).
+/// The cap on the spectral radius of every stage before the final bound (ρ ≤ 0.99).
 pub const PHASE1_STABILITY_CAP: f64 = 1.25;
 
 /// One SQP stage of the fit.
@@ -135,6 +141,9 @@ pub struct ModelFit {
     /// RMS [deg] of the gait's patterns against the measured curves: assisted hip, assisted
     /// knee, unassisted hip (the model's coordinates).
     pub coordination_rms_deg: [f64; 3],
+    /// Whether ρ ≤ 1 − margin was reached; false for a gait accepted stable (ρ < 1) inside the
+    /// margin ([`stable_within_margin`]).
+    pub stability_margin_met: bool,
 }
 
 /// Why a fit failed.
@@ -241,15 +250,20 @@ pub fn continue_to_model(
     c.unassisted.match_start = true;
     let x = g.fixed_point;
     let mut guess = [x[0] * l, x[1] * l, x[2] * l.sqrt(), x[3] * l.sqrt()];
+    // at the similar model's speed: the speed mode is the one the model change excites most
+    // (`solve_gait_at_speed`)
+    let speed = g.metrics.speed_m_s * l.sqrt();
     let opts = g.run_options();
     let newton = NewtonOptions::default();
-    let (mut lam, mut h) = (0.0, 1.0 / steps.max(1) as f64);
+    let (mut lam, mut h, mut delta) = (0.0, 1.0 / steps.max(1) as f64, 0.0);
     let mut last = None;
     while lam < 1.0 {
         let next = (lam + h).min(1.0);
-        match solve_gait(blend_models(&from, model, next), &c, &guess, opts, &newton) {
-            Ok(gait) => {
+        let p = blend_models(&from, model, next);
+        match solve_gait_at_speed(p, &c, &guess, delta, speed, opts, &newton) {
+            Ok((gait, d)) => {
                 guess = gait.fixed_point;
+                delta = d;
                 lam = next;
                 last = Some(gait);
             }
@@ -260,7 +274,9 @@ pub fn continue_to_model(
     match last {
         Some(gait) => Ok(gait),
         // steps = 0 or the model is the similar one: solve it once
-        None => solve_gait(*model, &c, &guess, opts, &newton).map_err(|e| (0.0, e)),
+        None => solve_gait_at_speed(*model, &c, &guess, 0.0, speed, opts, &newton)
+            .map(|(g, _)| g)
+            .map_err(|e| (0.0, e)),
     }
 }
 
@@ -272,6 +288,54 @@ pub fn tracking_rows(m: &MeasuredCoordination) -> [(Vec<f64>, Vec<f64>); 3] {
         (m.assisted.theta_rad(), m.assisted.rows[1].clone()),
         (m.unassisted.theta_rad(), m.unassisted.rows[0].clone()),
     ]
+}
+
+/// PD gains tried before the final stage: ε (s) × Kd around the library's 0.07 s, 1.
+const GAIN_GRID: ([f64; 5], [f64; 3]) = ([0.04, 0.05, 0.06, 0.07, 0.08], [1.0, 1.5, 2.0]);
+
+/// The gains of [`GAIN_GRID`] (or `current`) under which the gait of `z` is steadiest, the
+/// smallest spectral radius of its frozen patterns. The orbit itself does not depend on the
+/// gains (the frozen patterns hold y ≡ 0 along it, so the PD terms vanish there; the probe
+/// `--example gain_scan` shows residuals ≤ 2e-12 across the grid): only how fast a deviation
+/// dies does. Measured on S02's last continuation gait: ρ 1.074 at ε 0.068 s, 1.040 at 0.05 s.
+fn steadiest_gains(model: &BipedParams, z: &[f64], current: Gains) -> Gains {
+    let (c, x) = decode(z, current);
+    // the design's polish: the gait as gait.json reports it
+    let opts = RunOptions {
+        tolerance: 1e-12,
+        contact_checks: true,
+        ..RunOptions::default()
+    };
+    let Ok(g) = solve_gait(*model, &c, &x, opts, &NewtonOptions::default()) else {
+        return current;
+    };
+    let rho = |gains: Gains| {
+        let mut c = g.coordination.clone();
+        c.gains = gains;
+        evaluate_frozen(
+            g.model,
+            c,
+            g.fixed_point,
+            g.run_options(),
+            &NewtonOptions::default(),
+        )
+        .map_or(f64::INFINITY, |e| e.spectral_radius)
+    };
+    let mut best = (rho(current), current);
+    for eps in GAIN_GRID.0 {
+        for kd in GAIN_GRID.1 {
+            let gains = Gains {
+                epsilon: eps,
+                kd,
+                ..current
+            };
+            let r = rho(gains);
+            if r < best.0 {
+                best = (r, gains);
+            }
+        }
+    }
+    best.1
 }
 
 /// One design solve from `z` with its stage's record (`kind`, the speed and stability of the
@@ -330,7 +394,7 @@ pub fn fit_model(
             why,
         },
     )?;
-    let gains = g0.coordination.gains;
+    let mut gains = g0.coordination.gains;
     let tracking = Tracking {
         rows: tracking_rows(measured),
         joint_weight: settings.joint_weight,
@@ -338,37 +402,44 @@ pub fn fit_model(
         step_length_m: Some((targets.step_length_m, settings.step_weight)),
         effort_weight: settings.effort_weight,
     };
-    // Stabilise the start first, at its own speed and without the data, with the final bound
-    // from the first iteration: the fit then starts feasible and stays among stable orbits.
-    // (Reaching stability from the least-squares optimum of an unstable family stalled: the
-    // final stage stopped 4e-3–1e-2 above the bound on model sessions.)
+    // An unstable start is stabilised first, at its own speed and without the data, with the
+    // final bound from the first iteration: the fit then starts feasible and stays among
+    // stable orbits. (Reaching stability from the least-squares optimum of an unstable family
+    // stalled: the final stage stopped 4e-3–1e-2 above the bound on model sessions.) A start
+    // that is stable already goes straight on (measured on S01, ρ 0.995: the stabilisation
+    // took 64 s and ended 2e-3 infeasible, the fit then converged from the carried start).
     let bound = 1.0 - settings.design.stability_margin;
     let (carried_rho, carried_speed) = (g0.spectral_radius, g0.metrics.speed_m_s);
     let z0 = encode(&g0.coordination, &g0.fixed_point);
-    let mut stabilise = GaitDesign::new(
-        model,
-        gains,
-        DesignSettings {
-            speed_m_s: g0.metrics.speed_m_s,
-            step_length_m: None,
-            impose_stability: true,
-            phase1_stability_cap: Some(bound),
-            ..settings.design
-        },
-    );
-    let (outcome, first) = run_stage(
-        "stabilise",
-        g0.metrics.step_length_m,
-        &mut stabilise,
-        &z0,
-        on_iteration,
-    );
-    let mut stages = vec![first];
-    // where the stabilisation fails the fit goes on from the carried start (its later stages
-    // cap ρ and the last one bounds it)
-    let (mut z, g0) = match outcome {
-        Ok(o) => (o.sqp.x, o.gait),
-        Err(_) => (z0, g0),
+    let mut stages = Vec::new();
+    let (mut z, g0) = if carried_rho < 1.0 {
+        (z0, g0)
+    } else {
+        let mut stabilise = GaitDesign::new(
+            model,
+            gains,
+            DesignSettings {
+                speed_m_s: g0.metrics.speed_m_s,
+                step_length_m: None,
+                impose_stability: true,
+                phase1_stability_cap: Some(bound),
+                ..settings.design
+            },
+        );
+        let (outcome, first) = run_stage(
+            "stabilise",
+            g0.metrics.step_length_m,
+            &mut stabilise,
+            &z0,
+            on_iteration,
+        );
+        stages.push(first);
+        // where the stabilisation fails the fit goes on from the carried start (its later
+        // stages cap ρ and the last one bounds it)
+        match outcome {
+            Ok(o) => (o.sqp.x, o.gait),
+            Err(_) => (z0, g0),
+        }
     };
     let (v0, l0) = (g0.metrics.speed_m_s, g0.metrics.step_length_m);
     let change = ((targets.speed_m_s - v0) / v0)
@@ -424,39 +495,121 @@ pub fn fit_model(
                 Err(e) => eprintln!("stage {k}/{n}: {e}"),
             }
         }
+        let done = |gait: Gait, constraints, stages, stability_margin_met| ModelFit {
+            // the gait's patterns are frozen at the fixed point: the rows it runs
+            coordination_rms_deg: tracking
+                .rms_deg(&gait.coordination)
+                .map(|r| r.unwrap_or(f64::NAN)),
+            gait,
+            start,
+            start_spectral_radius: carried_rho,
+            start_speed_m_s: carried_speed,
+            stages,
+            constraints,
+            stability_margin_met,
+        };
         match outcome {
             Ok(o) => {
                 stages.push(stage);
                 if last {
-                    return Ok(ModelFit {
-                        // the gait's patterns are frozen at the fixed point: the rows it runs
-                        coordination_rms_deg: tracking
-                            .rms_deg(&o.gait.coordination)
-                            .map(|r| r.unwrap_or(f64::NAN)),
-                        gait: o.gait,
-                        start,
-                        start_spectral_radius: carried_rho,
-                        start_speed_m_s: carried_speed,
-                        stages,
-                        constraints: o.constraints,
-                    });
+                    return Ok(done(o.gait, o.constraints, stages, true));
                 }
                 z = o.sqp.x;
             }
+            Err(DesignError::Infeasible {
+                status,
+                violation,
+                worst,
+                constraints,
+                z: zi,
+            }) if last => {
+                // stopped inside the margin with a stable gait meeting every other constraint:
+                // accepted (two restarts moved S02's by 6e-6)
+                if let Some(g) = stable_within_margin(&problem, &zi, &constraints) {
+                    stages.push(stage);
+                    return Ok(done(g, constraints, stages, false));
+                }
+                stages.push(stage);
+                // tried again from its start with the steadiest PD gains when they differ from
+                // its own (measured: S02's final stalled 3.3e-2 above the bound with the
+                // library's gains, 2.1e-3 with ε 0.05 s; S01's converged with the library's and
+                // not with the steadiest, so they are the second try), else from where it
+                // stopped
+                let steadier = (restarts == 0)
+                    .then(|| steadiest_gains(&model, &z, gains))
+                    .filter(|g| *g != gains);
+                if let Some(g) = steadier {
+                    gains = g;
+                } else if restarts < FINAL_RESTARTS {
+                    z = zi;
+                } else {
+                    return Err(DesignError::Infeasible {
+                        status,
+                        violation,
+                        worst,
+                        constraints,
+                        z: zi,
+                    }
+                    .into());
+                }
+                restarts += 1;
+                k -= 1;
+            }
             // a continuation stage may end short of its targets: the next starts from there
-            Err(DesignError::Infeasible { z: zi, .. }) if !last || restarts < FINAL_RESTARTS => {
+            Err(DesignError::Infeasible { z: zi, .. }) => {
                 stages.push(stage);
                 z = zi;
-                if last {
-                    restarts += 1;
-                    k -= 1;
-                }
             }
             Err(e) => return Err(e.into()),
         }
     }
     unreachable!("the last stage returns")
 }
+
+/// The gait of a final stage that stopped inside the stability margin — every constraint met
+/// but the spectral radius's (the speed within [`SPEED_TOLERANCE`]), and the polished gait
+/// stable (ρ < 1) — or None. The margin is a
+/// target (docs/subject-fit.md); stability is the requirement. Measured on S02 (1.2 m/s): the
+/// final stage's line search stalls 1e-3–2e-3 above whatever bound it is given (ρ 0.992 under
+/// ρ ≤ 0.99, 0.9957 under ρ ≤ 0.995), where ρ's two largest eigenvalues trade places.
+fn stable_within_margin(
+    problem: &GaitDesign,
+    z: &[f64],
+    constraints: &[ConstraintRow],
+) -> Option<Gait> {
+    let (eq_names, _) = crate::gait::design::design_constraint_names(&problem.settings);
+    let others_met = constraints.iter().all(|(name, v, _)| {
+        if name == STABILITY_ROW {
+            true
+        } else if name == SPEED_ROW {
+            // the speed is a target of the fit, its residual reported: 0.1 % of it
+            v.abs() <= SPEED_TOLERANCE * problem.settings.speed_m_s
+        } else if eq_names.contains(&name.as_str()) {
+            v.abs() <= ACCEPT_VIOLATION
+        } else {
+            *v >= -ACCEPT_VIOLATION
+        }
+    });
+    if !others_met {
+        return None;
+    }
+    let (c, x) = decode(z, problem.gains);
+    let newton = NewtonOptions {
+        tol: 1e-12,
+        ..NewtonOptions::default()
+    };
+    solve_gait(problem.model, &c, &x, problem.polish_options(), &newton)
+        .ok()
+        .filter(|g| g.spectral_radius < 1.0 && g.fixed_point_residual <= 1e-9)
+}
+
+/// The design's names of its stability row (NEC2) and its speed row (NEC3).
+const STABILITY_ROW: &str = "spectral radius";
+const SPEED_ROW: &str = "speed";
+
+/// How far from its target speed a gait accepted inside the stability margin may walk,
+/// relative (S02: 2.5e-4 m/s of 1.2 m/s, where the line search traded speed for ρ).
+const SPEED_TOLERANCE: f64 = 1e-3;
 
 /// Points of a simulated cycle curve (0, 1, …, 100 % of the cycle), as the analysis's mean
 /// cycles.
@@ -594,6 +747,56 @@ mod tests {
         assert!((u - m * l).abs() < 1e-4, "{u}");
         // and the spectrum is the same (the return map is conjugate by the scaling)
         assert!((h.spectral_radius - g.spectral_radius).abs() < 1e-5);
+    }
+
+    /// The orbit does not depend on the PD gains: under the chosen ones the library gait's
+    /// frozen patterns still have its fixed point (residual at the solver's level), and the
+    /// chosen gains are at least as steady as its own.
+    #[test]
+    fn the_steadiest_gains_keep_the_orbit_and_do_not_raise_rho() {
+        let (_, text) = LIBRARY[2];
+        let g = Gait::from_json(text, "library").unwrap();
+        let z = encode(&g.coordination, &g.fixed_point);
+        let best = steadiest_gains(&g.model, &z, g.coordination.gains);
+        let mut c = g.coordination.clone();
+        c.gains = best;
+        let e = evaluate_frozen(
+            g.model,
+            c,
+            g.fixed_point,
+            g.run_options(),
+            &NewtonOptions::default(),
+        )
+        .unwrap();
+        assert!(e.fixed_point_residual < 1e-9, "{}", e.fixed_point_residual);
+        assert!(
+            e.spectral_radius <= g.spectral_radius + 1e-9,
+            "{} > {}",
+            e.spectral_radius,
+            g.spectral_radius
+        );
+    }
+
+    /// The 1.10 m/s library gait carries to a Winter-scaled subject of other proportions
+    /// (58 kg, 1.65 m: S01's) with the Table 1-scaled stiffness, and stays stable.
+    #[test]
+    fn the_110_library_gait_carries_stable_to_a_smaller_subject() {
+        let (_, text) = LIBRARY[2];
+        let g = Gait::from_json(text, "library").unwrap();
+        let mut model = scale(58.0, 1.65, &MeasuredLengths::default(), None)
+            .unwrap()
+            .params;
+        model.touchdown = crate::biped::TouchdownModel::Compliant;
+        let h = continue_to_model(&g, &model, 10).unwrap();
+        assert!(h.fixed_point_residual < 1e-9, "{}", h.fixed_point_residual);
+        assert!(h.spectral_radius < 1.0, "ρ {}", h.spectral_radius);
+        // at the similar gait's speed (held along the way): × √(l0'/l0)
+        let v = g.metrics.speed_m_s * (model.rest_length_m / g.model.rest_length_m).sqrt();
+        assert!(
+            (h.metrics.speed_m_s - v).abs() < 1e-8,
+            "{} vs {v}",
+            h.metrics.speed_m_s
+        );
     }
 
     #[test]
