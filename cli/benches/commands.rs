@@ -121,15 +121,7 @@ fn fit_bundled_subject(b: divan::Bencher, id: &str) {
     let session = Path::new(env!("CARGO_MANIFEST_DIR"))
         .join("../sample_data/sessions")
         .join(id);
-    let out = tempfile::tempdir().unwrap();
-    b.bench(|| {
-        let st = Command::new(bin())
-            .args(["fit", session.to_str().unwrap(), "--quiet", "--out"])
-            .arg(out.path().join("fit"))
-            .status()
-            .unwrap();
-        assert!(st.success());
-    });
+    fit_session(b, &session);
 }
 
 /// The round trip's model session (tests/data/fit/w70_gait.json walked by `sample-data
@@ -160,7 +152,11 @@ fn model_session() -> &'static Path {
 
 #[divan::bench(sample_count = 2, sample_size = 1)]
 fn fit_model_session(b: divan::Bencher) {
-    let session = model_session();
+    fit_session(b, model_session());
+}
+
+/// `gaitlab fit SESSION` per sample, into a fresh output folder.
+fn fit_session(b: divan::Bencher, session: &Path) {
     let out = tempfile::tempdir().unwrap();
     b.bench(|| {
         let st = Command::new(bin())

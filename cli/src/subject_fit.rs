@@ -185,11 +185,12 @@ pub fn fit_session(
     .map_err(|e| FitError::Input(e.to_string()))?;
     let subject_error = |e: String| FitError::Input(format!("{}: {e}", toml.display()));
     // k_leg = F_max / (l0 − l) against the subject's standing leg length (the scaled l0)
-    let leg = scale_subject(subject, None)
+    // (the scaling without an estimate: the standing leg length, and the Table 1-scaled
+    // stiffness the fit falls back to)
+    let table1 = scale_subject(subject, None)
         .map_err(|e| subject_error(e.to_string()))?
-        .params
-        .rest_length_m;
-    let stiffness = trial_stiffness(&trial, &session.config.lab, &a, Some(leg));
+        .params;
+    let stiffness = trial_stiffness(&trial, &session.config.lab, &a, Some(table1.rest_length_m));
     let scaled = scale_subject(subject, stiffness.as_ref().map(|e| e.stiffness_n_m))
         .map_err(|e| subject_error(e.to_string()))?;
     // The fit walks the compliant touchdown: the only one of the model's touchdowns with a
@@ -219,10 +220,7 @@ pub fn fit_session(
         // has one 3 % softer). Its models are Table 1-scaled, so the subject's Table 1-scaled
         // stiffness is the library's own, Froude-similar: the start carries there exactly.
         Err(e @ ModelFitError::Start { .. }) if stiffness.is_some() => {
-            let table1 = scale_subject(subject, None)
-                .map_err(|e| subject_error(e.to_string()))?
-                .params
-                .stiffness_n_m;
+            let table1 = table1.stiffness_n_m;
             stiffness_note = Some(format!(
                 "the plates' estimate is out of the start's reach ({e}); the Table 1-scaled \
                  {table1:.0} N/m is used"

@@ -202,6 +202,16 @@ impl Default for DesignSettings {
     }
 }
 
+/// The run a designed gait is polished and reported with (gait.json): tight tolerance,
+/// contact checks on.
+pub fn polish_run_options() -> RunOptions {
+    RunOptions {
+        tolerance: 1e-12,
+        contact_checks: true,
+        ..RunOptions::default()
+    }
+}
+
 /// Where each design variable sits in z.
 pub struct Layout;
 
@@ -396,11 +406,7 @@ impl GaitDesign {
 
     /// Run options of the final gait: tolerance 1e-12, physical contact checks on.
     pub fn polish_options(&self) -> RunOptions {
-        RunOptions {
-            tolerance: 1e-12,
-            contact_checks: true,
-            ..RunOptions::default()
-        }
+        polish_run_options()
     }
 
     pub(crate) fn opts(&self) -> RunOptions {

@@ -12,11 +12,11 @@
 //! continuation without the stability bound (an unstable orbit's design is better conditioned
 //! in the reduced space, `gait::nested`), and last the design at the subject's targets with it.
 
-use crate::biped::{BipedParams, RunOptions};
+use crate::biped::BipedParams;
 use crate::control::{Coordination, Gains};
 use crate::gait::design::{
     ACCEPT_VIOLATION, ConstraintRow, DesignError, DesignOutcome, DesignSettings, GaitDesign,
-    StabilityMeasure, Tracking, decode, design, encode,
+    StabilityMeasure, Tracking, decode, design, encode, polish_run_options,
 };
 use crate::gait::{Gait, SolveError, evaluate_frozen, solve_gait, solve_gait_at_speed};
 use crate::optim::sqp::{IterationRecord, Start};
@@ -300,12 +300,8 @@ const GAIN_GRID: ([f64; 5], [f64; 3]) = ([0.04, 0.05, 0.06, 0.07, 0.08], [1.0, 1
 /// dies does. Measured on S02's last continuation gait: ρ 1.074 at ε 0.068 s, 1.040 at 0.05 s.
 fn steadiest_gains(model: &BipedParams, z: &[f64], current: Gains) -> Gains {
     let (c, x) = decode(z, current);
-    // the design's polish: the gait as gait.json reports it
-    let opts = RunOptions {
-        tolerance: 1e-12,
-        contact_checks: true,
-        ..RunOptions::default()
-    };
+    // the gait as gait.json reports it
+    let opts = polish_run_options();
     let Ok(g) = solve_gait(*model, &c, &x, opts, &NewtonOptions::default()) else {
         return current;
     };
