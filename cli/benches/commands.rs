@@ -91,13 +91,11 @@ fn run_all_sample_data(b: divan::Bencher) {
     run_sessions(b, &[data], "process,report");
 }
 
-/// `gaitlab run` through every stage on the bundled synthetic subjects (issue #4's target is
-/// all of sample_data ≤ 5 min; opensim_subject01, a real subject, does not fit yet).
+/// `gaitlab run` through every stage on all of sample_data (issue #4: ≤ 5 min).
 #[divan::bench(sample_count = 1, sample_size = 1)]
-fn run_synthetic_subjects_with_fitting(b: divan::Bencher) {
-    let sessions = Path::new(env!("CARGO_MANIFEST_DIR")).join("../sample_data/sessions");
-    let folders: Vec<PathBuf> = ["S01", "S02", "S03"].map(|s| sessions.join(s)).to_vec();
-    run_sessions(b, &folders, "process,fit,export,report");
+fn run_all_sample_data_with_fitting(b: divan::Bencher) {
+    let data = Path::new(env!("CARGO_MANIFEST_DIR")).join("../sample_data");
+    run_sessions(b, &[data], "process,fit,export,report");
 }
 
 fn run_sessions(b: divan::Bencher, folders: &[PathBuf], stages: &str) {
@@ -115,8 +113,13 @@ fn run_sessions(b: divan::Bencher, folders: &[PathBuf], stages: &str) {
     });
 }
 
-/// `gaitlab fit` on one bundled subject (issue #3: ≤ 3 min on 2 cores).
-#[divan::bench(args = ["S01", "S02", "S03"], sample_count = 1, sample_size = 1)]
+/// `gaitlab fit` on one bundled subject (issue #3: ≤ 3 min on 2 cores): the synthetic ones and
+/// the real one.
+#[divan::bench(
+    args = ["S01", "S02", "S03", "opensim_subject01"],
+    sample_count = 1,
+    sample_size = 1
+)]
 fn fit_bundled_subject(b: divan::Bencher, id: &str) {
     let session = Path::new(env!("CARGO_MANIFEST_DIR"))
         .join("../sample_data/sessions")

@@ -662,9 +662,7 @@ fn write_report(
         data_links,
         fit,
         controller,
-        fit_figure: fit
-            .is_some()
-            .then(|| dir.join(FIT_DIR).join("figures/fit_cycle.png")),
+        fit_dir: fit.is_some().then(|| dir.join(FIT_DIR)),
     })?;
     let path = dir.join("report.html");
     atomic::write_file(&path, html.as_bytes())

@@ -35,9 +35,10 @@ pub const SUBJECT_FIT_FORMAT_VERSION: u32 = 1;
 
 /// The files a fit writes, relative to its output folder; subject_fit.json (written last)
 /// says the fit is complete.
-pub const FIT_FILES: [&str; 4] = [
+pub const FIT_FILES: [&str; 5] = [
     "gait.json",
     "figures/fit_cycle.png",
+    "figures/poincare_eigenvalues.png",
     "tables/table2.csv",
     "subject_fit.json",
 ];
@@ -387,6 +388,12 @@ fn write_outputs(f: &Fit, out: &Path) -> Result<(), FitError> {
     });
     let fig = figures::fit::fit_cycle(&session.config.subject.id, trial, a, side, cycle)
         .map_err(|e| FitError::Output(format!("figure fit_cycle.png: {e}")))?;
+    let eig = figures::eigenvalues::eigenvalues(
+        g,
+        &format!("{} · {trial}", session.config.subject.id),
+        Some(settings.design.stability_margin),
+    )
+    .map_err(|e| FitError::Output(format!("figure {}: {e}", figures::eigenvalues::FILE)))?;
     let mut table = String::from("quantity,unit,measured,simulated,difference_pct\n");
     for (q, u, m, s) in [
         ("speed", "m/s", six.speed_m_s, sim.speed_m_s),
@@ -419,6 +426,7 @@ fn write_outputs(f: &Fit, out: &Path) -> Result<(), FitError> {
     };
     write(&out.join("gait.json"), gait.to_json().as_bytes())?;
     write(&out.join("figures").join(&fig.file), &fig.png)?;
+    write(&out.join("figures").join(&eig.file), &eig.png)?;
     write(&out.join("tables").join("table2.csv"), table.as_bytes())?;
     let mut text = serde_json::to_string_pretty(&doc).expect("the fit serialises");
     text.push('\n');

@@ -101,7 +101,7 @@ fn main() {
     for (n, v) in inn.iter().zip(&e.ineq) {
         eprintln!("ineq {n:28} {v:+.5}");
     }
-    let s = sqp_settings(p.settings.max_iterations);
+    let s = sqp_settings(&p.settings);
     let t = std::time::Instant::now();
     let res = solve(
         &nd,

@@ -63,7 +63,10 @@ fn main() {
             x: z0,
             ..Default::default()
         },
-        &sqp_settings(iters),
+        &gaitlab_fit::optim::SqpSettings {
+            max_iterations: iters,
+            ..sqp_settings(&DesignSettings::default())
+        },
         &|r| {
             eprintln!(
                 "{:3} f {:.6} viol {:.2e} kkt {:.2e} step {:.2e} a {:.3} rho {:.1e} el {} ev {} {:.0?}",

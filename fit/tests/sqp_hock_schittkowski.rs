@@ -181,6 +181,62 @@ fn results_are_deterministic_and_warm_starts_are_cheaper() {
     assert!(warm.log.len() <= 2, "{}", warm.log.len());
 }
 
+/// The slow-progress stop ends a solve at the first accepted step whose f fell less than
+/// min_decrease × |f| over the window, once feasible: on HS71 with a loose 1e-3 it stops
+/// before the KKT test would, at a point whose f the rule itself bounds — within 1e-3 × f of
+/// where the window began, so (the solve converging monotonically to f* = 17.0140173 from
+/// there) within a few 1e-3 of f*; with it off the solve is the plain one.
+#[test]
+fn the_slow_progress_stop_ends_a_creeping_solve_near_its_optimum() {
+    let full = run(&Hs71, &[1.0, 5.0, 5.0, 1.0]);
+    let sp = SlowProgress {
+        window: 2,
+        min_decrease: 1e-3,
+        max_violation: 1e-6,
+    };
+    let r = solve(
+        &Hs71,
+        &Start {
+            x: vec![1.0, 5.0, 5.0, 1.0],
+            ..Start::default()
+        },
+        &SqpSettings {
+            slow_progress: Some(sp),
+            ..SqpSettings::default()
+        },
+        &|_| {},
+    )
+    .unwrap();
+    assert_eq!(r.status, SqpStatus::SlowProgress, "{:#?}", r.log);
+    assert!(
+        r.log.len() < full.log.len(),
+        "{} vs {}",
+        r.log.len(),
+        full.log.len()
+    );
+    assert!(violation_inf(&r.value) <= sp.max_violation);
+    assert!(
+        (r.value.f - 17.014_017_3).abs() < 5e-3 * 17.0,
+        "{}",
+        r.value.f
+    );
+    // the rule's own condition holds at the stop: f before each accepted step (a record's f is
+    // its iteration's start point), then the stop's
+    let mut fs: Vec<f64> = r
+        .log
+        .iter()
+        .filter(|l| l.alpha > 0.0)
+        .map(|l| l.f)
+        .collect();
+    fs.push(r.value.f);
+    let before = fs[fs.len() - 1 - sp.window];
+    assert!(
+        before - r.value.f < sp.min_decrease * r.value.f.abs(),
+        "{fs:?} {}",
+        r.value.f
+    );
+}
+
 /// min (x − 1)², evaluable only at x ≤ 0 and within 1e-6 of x = 1: the first step (d = 1, the
 /// step bound, to the QP's accuracy) lands on that island, and both differences from there
 /// leave it, at h = 1e-2 and at the retried 1e-3 and 1e-4.

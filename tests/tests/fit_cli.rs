@@ -174,6 +174,11 @@ fn the_round_trip_gives_the_model_and_its_gait_back() {
         .read_info()
         .unwrap();
     assert_eq!((info.info().width, info.info().height), (2800, 880));
+    let png = std::fs::File::open(out.join("figures/poincare_eigenvalues.png")).unwrap();
+    let info = png::Decoder::new(std::io::BufReader::new(png))
+        .read_info()
+        .unwrap();
+    assert_eq!((info.info().width, info.info().height), (1280, 1400));
     let table = std::fs::read_to_string(out.join("tables/table2.csv")).unwrap();
     assert_eq!(table.lines().count(), 7, "{table}");
     assert!(table.starts_with("quantity,unit,measured,simulated,difference_pct\n"));

@@ -285,20 +285,28 @@ fn bad_inputs_exit_1_naming_the_file_and_field() {
     assert_eq!(o.status.code(), Some(1), "{err}");
     assert!(err.contains("no_such_model.toml"), "{err}");
 
+    // a settings file refused: exit 1, the message naming the file
     let settings = d.path().join("design.toml");
-    std::fs::write(&settings, "speed_m_s = 0.8\nstep_lenght_m = 0.5\n").unwrap();
-    let o = gaitlab(&[
-        "gait",
-        "design",
-        "--settings",
-        settings.to_str().unwrap(),
-        "--out",
-        outs,
-    ]);
-    let err = String::from_utf8_lossy(&o.stderr);
-    assert_eq!(o.status.code(), Some(1), "{err}");
+    let refused = |text: &str| -> String {
+        std::fs::write(&settings, text).unwrap();
+        let o = gaitlab(&[
+            "gait",
+            "design",
+            "--settings",
+            settings.to_str().unwrap(),
+            "--out",
+            outs,
+        ]);
+        let err = String::from_utf8_lossy(&o.stderr).into_owned();
+        assert_eq!(o.status.code(), Some(1), "{err}");
+        assert!(err.contains("design.toml"), "{err}");
+        err
+    };
+    let err = refused("speed_m_s = 0.8\nstep_lenght_m = 0.5\n");
+    assert!(err.contains("step_lenght_m"), "{err}");
+    let err = refused("[slow_progress]\nwindow = 0\nmin_decrease = 0.01\nmax_violation = 1e-6\n");
     assert!(
-        err.contains("design.toml") && err.contains("step_lenght_m"),
+        err.contains("slow_progress") && err.contains("window ≥ 1"),
         "{err}"
     );
 

@@ -1,9 +1,12 @@
-//! `gaitlab run` through every stage — process, fit, export, report — on the bundled synthetic
-//! subjects plus a copy of one whose Baseline cannot be read (issues #3 and #4):
+//! `gaitlab run` through every stage — process, fit, export, report — on all of sample_data
+//! (the README's main job) plus a copy of one session whose Baseline cannot be read (issues #3
+//! and #4):
 //!
 //! - every bundled synthetic subject fits: a stable periodic gait whose speed and cadence are
 //!   within 5 % and step length within 10 % of the measured Baseline's (issue #3's bounds),
-//!   with its residuals in subject_fit.json and summary.json;
+//!   with its residuals in subject_fit.json and summary.json; the real subject
+//!   (opensim_subject01) fits a stable gait too, its residuals reported whatever they are
+//!   (docs/subject-fit.md: its cadence is 11 % above the measured);
 //! - each gets `fit/` (subject_fit.json, gait.json, Fig. 9, Table 2), `export/` (controller.json
 //!   of the fitted gait, valid against docs/controller.schema.json, its CSVs and MCAP) and a
 //!   report.html with the fit, Fig. 9 and the controller's parameters, every link resolving;
@@ -23,7 +26,8 @@ fn json(path: &Path) -> serde_json::Value {
         .unwrap()
 }
 
-const SUBJECTS: [&str; 3] = ["S01", "S02", "S03"];
+const SYNTHETIC: [&str; 3] = ["S01", "S02", "S03"];
+const SUBJECTS: [&str; 4] = ["S01", "S02", "S03", "opensim_subject01"];
 const BROKEN: &str = "S03_unreadable";
 
 #[test]
@@ -83,21 +87,31 @@ fn every_bundled_subject_is_fitted_exported_and_reported_and_a_broken_one_fails_
         let fit = &e["fit"];
         assert_eq!(fit["trial"], "Baseline", "{id}");
         let pct = |k: &str| fit["residuals_pct"][k].as_f64().unwrap();
-        assert!(
-            pct("speed_m_s").abs() < 5.0,
-            "{id}: speed {} %",
-            pct("speed_m_s")
-        );
-        assert!(
-            pct("cadence_steps_min").abs() < 5.0,
-            "{id}: cadence {} %",
-            pct("cadence_steps_min")
-        );
-        assert!(
-            pct("step_length_m").abs() < 10.0,
-            "{id}: step {} %",
-            pct("step_length_m")
-        );
+        if SYNTHETIC.contains(&id) {
+            assert!(
+                pct("speed_m_s").abs() < 5.0,
+                "{id}: speed {} %",
+                pct("speed_m_s")
+            );
+            assert!(
+                pct("cadence_steps_min").abs() < 5.0,
+                "{id}: cadence {} %",
+                pct("cadence_steps_min")
+            );
+            assert!(
+                pct("step_length_m").abs() < 10.0,
+                "{id}: step {} %",
+                pct("step_length_m")
+            );
+        } else {
+            // the speed is an equality of the fit whatever the subject
+            assert!(
+                pct("speed_m_s").abs() < 0.1,
+                "{id}: speed {} %",
+                pct("speed_m_s")
+            );
+            assert!(pct("cadence_steps_min").is_finite(), "{id}");
+        }
         assert!(fit["spectral_radius"].as_f64().unwrap() < 1.0, "{id}");
         assert!(
             fit["fixed_point_residual"].as_f64().unwrap() <= 1e-9,
@@ -122,6 +136,7 @@ fn every_bundled_subject_is_fitted_exported_and_reported_and_a_broken_one_fails_
         for f in [
             "fit/gait.json",
             "fit/figures/fit_cycle.png",
+            "fit/figures/poincare_eigenvalues.png",
             "fit/tables/table2.csv",
         ] {
             assert!(dir.join(f).is_file(), "{id}: {f}");
@@ -151,9 +166,15 @@ fn every_bundled_subject_is_fitted_exported_and_reported_and_a_broken_one_fails_
                 && page.text.contains("Controller parameters"),
             "{id}: the report lacks the fit or the controller"
         );
+        assert!(
+            page.text
+                .contains("Poincaré eigenvalues in the unit circle"),
+            "{id}: the report lacks the eigenvalue figure"
+        );
         for l in [
             "fit/subject_fit.json",
             "fit/figures/fit_cycle.png",
+            "fit/figures/poincare_eigenvalues.png",
             "export/controller.json",
         ] {
             assert!(page.links.iter().any(|x| x == l), "{id}: no link to {l}");

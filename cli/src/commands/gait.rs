@@ -198,6 +198,18 @@ fn settings(a: &DesignArgs) -> Result<DesignSettings, Failure> {
     if s.max_iterations == 0 {
         return Err(bad("max_iterations", "at least 1 iteration"));
     }
+    if let Some(sp) = s.slow_progress
+        && !(sp.window >= 1
+            && sp.min_decrease.is_finite()
+            && sp.min_decrease >= 0.0
+            && sp.max_violation.is_finite()
+            && sp.max_violation >= 0.0)
+    {
+        return Err(bad(
+            "slow_progress",
+            "window ≥ 1, min_decrease ≥ 0 and max_violation ≥ 0 (finite)",
+        ));
+    }
     if !(s.tolerance.is_finite() && s.tolerance > 0.0) {
         return Err(bad("tolerance", "a tolerance > 0"));
     }

@@ -28,9 +28,9 @@ pub struct RunArgs {
     pub out: PathBuf,
     /// The stages to run, comma-separated, in any order (they run as process, fit, export,
     /// report): process (summary.json, tables), fit (the model fitted to the Baseline, fit/;
-    /// minutes per session), export (the fitted controller, export/), report (figures,
-    /// report.html). Default: process,report.
-    #[arg(long, default_value = "process,report")]
+    /// one to three minutes per session), export (the fitted controller, export/), report
+    /// (figures, report.html). Default: all four; process,report takes seconds.
+    #[arg(long, default_value = "process,fit,export,report")]
     pub stages: String,
     /// Sessions processed at once (default: one per CPU core).
     #[arg(long, value_name = "N")]

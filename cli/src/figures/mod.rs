@@ -8,6 +8,7 @@
 mod coordination;
 mod correlation;
 mod cycles;
+pub mod eigenvalues;
 pub mod fit;
 pub mod gait;
 mod metrics;

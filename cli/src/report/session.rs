@@ -29,8 +29,9 @@ pub struct ReportInput<'a> {
     pub fit: Option<&'a serde_json::Value>,
     /// The session's export/controller.json, when the export is current.
     pub controller: Option<&'a serde_json::Value>,
-    /// The fit's Fig. 9 PNG (fit/figures/fit_cycle.png), when the fit is current.
-    pub fit_figure: Option<std::path::PathBuf>,
+    /// The fit's folder (its figures: Fig. 9 and the Poincaré eigenvalues), when the fit is
+    /// current.
+    pub fit_dir: Option<std::path::PathBuf>,
 }
 
 #[derive(Serialize)]
@@ -155,7 +156,7 @@ struct FitView {
     gait: Vec<KeyValue>,
     model: Vec<KeyValue>,
     residuals: Vec<KeyValue>,
-    figure: Option<FigureView>,
+    figures: Vec<FigureView>,
 }
 
 /// The exported controller's parameters.
@@ -380,7 +381,7 @@ fn view(input: &ReportInput<'_>) -> View {
         trials,
         session_warnings,
         data_links: input.data_links,
-        fit: input.fit.map(|f| fit_view(f, input.fit_figure.as_deref())),
+        fit: input.fit.map(|f| fit_view(f, input.fit_dir.as_deref())),
         controller: input.controller.map(controller_view),
     }
 }
@@ -397,7 +398,7 @@ fn png_size(png: &[u8]) -> Option<(u32, u32)> {
         .then(|| (be(&png[16..20]), be(&png[20..24])))
 }
 
-fn fit_view(f: &serde_json::Value, figure: Option<&std::path::Path>) -> FitView {
+fn fit_view(f: &serde_json::Value, fit_dir: Option<&std::path::Path>) -> FitView {
     let (m, s, r) = (
         &f["metrics"]["measured"],
         &f["metrics"]["simulated"],
@@ -521,24 +522,48 @@ fn fit_view(f: &serde_json::Value, figure: Option<&std::path::Path>) -> FitView 
             ),
         ),
     ];
-    let figure = figure.and_then(|p| {
-        let png = std::fs::read(p).ok()?;
-        let (w, h) = png_size(&png)?;
-        Some(FigureView {
-            title: "Model against the subject over the gait cycle (thesis Fig. 9)".into(),
-            caption: format!(
+    let shown = [
+        (
+            crate::figures::fit::FILE,
+            "Model against the subject over the gait cycle (thesis Fig. 9)".to_string(),
+            format!(
                 "The fitted gait's assisted leg (hip and knee flexion, vertical and AP GRF) against the {} side's measured mean ± 1 SD, 0 % = its heel strike.",
                 f["assisted_side"].as_str().unwrap_or("assisted")
             ),
-            src: format!(
-                "data:image/png;base64,{}",
-                base64::engine::general_purpose::STANDARD.encode(&png)
+        ),
+        (
+            crate::figures::eigenvalues::FILE,
+            "The fitted gait's Poincaré eigenvalues in the unit circle".to_string(),
+            format!(
+                "The eigenvalues of the fitted gait's return map (section at the assisted lift-off, patterns frozen) against the unit circle and the fit's bound ρ ≤ {} (dashed); spectral radius {}.",
+                num(
+                    f["optimisation"]["settings"]["design"]["stability_margin"]
+                        .as_f64()
+                        .map(|m| 1.0 - m),
+                    2
+                ),
+                jnum(&f["gait"]["spectral_radius"], 4)
             ),
-            file: "fit/figures/fit_cycle.png".into(),
-            width: w / crate::figures::style::SCALE,
-            height: h / crate::figures::style::SCALE,
+        ),
+    ];
+    let figures = shown
+        .into_iter()
+        .filter_map(|(file, title, caption)| {
+            let png = std::fs::read(fit_dir?.join("figures").join(file)).ok()?;
+            let (w, h) = png_size(&png)?;
+            Some(FigureView {
+                title,
+                caption,
+                src: format!(
+                    "data:image/png;base64,{}",
+                    base64::engine::general_purpose::STANDARD.encode(&png)
+                ),
+                file: format!("fit/figures/{file}"),
+                width: w / crate::figures::style::SCALE,
+                height: h / crate::figures::style::SCALE,
+            })
         })
-    });
+        .collect();
     FitView {
         trial: f["trial"].as_str().unwrap_or("–").to_string(),
         table: SimpleTable {
@@ -550,7 +575,7 @@ fn fit_view(f: &serde_json::Value, figure: Option<&std::path::Path>) -> FitView 
         gait,
         model,
         residuals,
-        figure,
+        figures,
     }
 }
 

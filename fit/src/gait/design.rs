@@ -32,8 +32,8 @@ use crate::biped::{
 use crate::control::{Controller, Coordination, Gains, SwingPattern};
 use crate::gait::freeze_run;
 use crate::optim::sqp::{
-    Evaluation, IterationRecord, NotEvaluable, SqpResult, SqpSettings, SqpStatus, Start, solve,
-    violation_inf,
+    Evaluation, IterationRecord, NotEvaluable, SlowProgress, SqpResult, SqpSettings, SqpStatus,
+    Start, solve, violation_inf,
 };
 use crate::poincare::{NewtonOptions, jacobian};
 use serde::{Deserialize, Serialize};
@@ -150,6 +150,9 @@ pub struct DesignSettings {
     pub tolerance: f64,
     /// SQP iteration limit (per phase).
     pub max_iterations: usize,
+    /// End each phase early once its cost has all but stopped falling (`None`: the KKT test
+    /// alone; the subject fit sets it, docs/subject-fit.md).
+    pub slow_progress: Option<SlowProgress>,
     /// A looser cap on the stability bound during phase 1 (`None`: phase 1 ignores
     /// stability). An unstable orbit's return map amplifies every change of z, which makes
     /// periodicity ill-conditioned (measured: ‖∇ℓ1‖ ≈ 2e3 at a ρ ≈ 12 gait) and the line search
@@ -195,6 +198,7 @@ impl Default for DesignSettings {
             max_step_asymmetry_m: 0.05,
             tolerance: 1e-11,
             max_iterations: 150,
+            slow_progress: None,
             phase1_stability_cap: None,
             impose_stability: true,
             stability_measure: StabilityMeasure::Gelfand,
@@ -745,10 +749,11 @@ pub fn reference_guess() -> Vec<f64> {
 /// by the same order).
 pub const ACCEPT_VIOLATION: f64 = 1e-6;
 
-/// The SQP settings of every design solve.
-pub fn sqp_settings(max_iterations: usize) -> SqpSettings {
+/// The SQP settings of a design solve under `s`.
+pub fn sqp_settings(s: &DesignSettings) -> SqpSettings {
     SqpSettings {
-        max_iterations,
+        max_iterations: s.max_iterations,
+        slow_progress: s.slow_progress,
         tol_kkt: 1e-6,
         tol_feasibility: 1e-9,
         fd_step: 1e-5,
@@ -807,7 +812,7 @@ fn solve_nested(
     let mut res = solve(
         &nested,
         &start,
-        &sqp_settings(problem.settings.max_iterations),
+        &sqp_settings(&problem.settings),
         on_iteration,
     )?;
     // Cost steps limited by the step bound can end a solve a little off the constraints
@@ -825,7 +830,16 @@ fn solve_nested(
         let mut r = solve(
             &nested,
             &restart,
-            &sqp_settings(RESTORE_ITERATIONS),
+            &SqpSettings {
+                // f ≡ 0, so every feasible point is optimal: feasible to a tenth of what the
+                // design accepts is done (the KKT test, whose multipliers need not vanish
+                // there, kept a restoration at 1.1e-8 for 28 iterations, measured on S03)
+                tol_feasibility: 0.1 * ACCEPT_VIOLATION,
+                tol_kkt: f64::INFINITY,
+                max_iterations: RESTORE_ITERATIONS,
+                slow_progress: None,
+                ..sqp_settings(&problem.settings)
+            },
             on_iteration,
         )?;
         if violation_inf(&r.value) < worst {
@@ -836,6 +850,8 @@ fn solve_nested(
                 .map(|p| p.value.f)
                 .unwrap_or(f);
             r.log = log.into_iter().chain(r.log).collect();
+            // the stop reported is the optimisation's (the restoration only tidies its point)
+            r.status = res.status;
             res = r;
         } else {
             res.log = log;

@@ -5,6 +5,6 @@
 pub mod sqp;
 
 pub use sqp::{
-    Evaluation, Gradients, IterationRecord, NotEvaluable, Problem, SqpError, SqpResult,
-    SqpSettings, SqpStatus, Start, solve,
+    Evaluation, Gradients, IterationRecord, NotEvaluable, Problem, SlowProgress, SqpError,
+    SqpResult, SqpSettings, SqpStatus, Start, solve, violation_inf,
 };

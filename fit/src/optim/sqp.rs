@@ -28,7 +28,7 @@ use clarabel::solver::{
     DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT,
 };
 use rayon::prelude::*;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 /// Function values at one point.
 #[derive(Clone, Debug, Default, PartialEq)]
@@ -108,6 +108,27 @@ pub struct SqpSettings {
     pub armijo: f64,
     /// Smallest line-search step before giving up.
     pub min_alpha: f64,
+    /// Stop early once the objective has all but stopped falling ([`SlowProgress`]); `None`:
+    /// only the KKT and step tests end a solve.
+    pub slow_progress: Option<SlowProgress>,
+}
+
+/// An early stop for a solve whose point matters more than its last digits (a fit's
+/// continuation stages, a fit whose objective is a least squares the data's noise already
+/// blurs): after an accepted step with every constraint violated by at most `max_violation`
+/// and f fallen by less than `min_decrease` × |f| over the last `window` accepted steps, the
+/// solve ends with [`SqpStatus::SlowProgress`]. Why: a quasi-Newton SQP can creep for dozens of
+/// iterations along a curved active set, each costing a full finite-difference gradient
+/// (measured on a subject fit: f falling 0.05 % per 2 s iteration for 45 iterations).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SlowProgress {
+    /// Accepted steps the decrease is measured over.
+    pub window: usize,
+    /// Relative decrease of f below which progress counts as stalled.
+    pub min_decrease: f64,
+    /// Largest constraint violation (∞-norm) at which the stop may happen.
+    pub max_violation: f64,
 }
 
 impl Default for SqpSettings {
@@ -123,6 +144,7 @@ impl Default for SqpSettings {
             max_step: 1e3,
             armijo: 1e-4,
             min_alpha: 1e-10,
+            slow_progress: None,
         }
     }
 }
@@ -156,6 +178,8 @@ pub enum SqpStatus {
     /// The gradient at an accepted iterate could not be formed (a coordinate is not
     /// evaluable on either side); the result is that iterate.
     GradientFailed,
+    /// Stopped by [`SlowProgress`]: near feasible, f no longer falling.
+    SlowProgress,
 }
 
 /// Where to start: a point, and optionally the Hessian approximation and penalty of an earlier
@@ -511,6 +535,8 @@ pub fn solve<P: Problem>(
     let (mut lambda_eq, mut lambda_ineq) = (vec![0.0; e.eq.len()], vec![0.0; e.ineq.len()]);
     let mut status = SqpStatus::MaxIterations;
     let mut stalled = 0usize;
+    // f at the start and after each accepted step, for `slow_progress`
+    let mut accepted_f = vec![e.f];
 
     for it in 0..s.max_iterations {
         // QP step; grow ρ while the multipliers sit at it, the elastic variables are used and a
@@ -643,6 +669,19 @@ pub fn solve<P: Problem>(
         log.push(rec);
 
         p.accept(&x_new);
+        accepted_f.push(e_new.f);
+        if let Some(sp) = s.slow_progress
+            && accepted_f.len() > sp.window
+            && violation_inf(&e_new) <= sp.max_violation
+            && accepted_f[accepted_f.len() - 1 - sp.window] - e_new.f
+                < sp.min_decrease * e_new.f.abs()
+        {
+            // stopped before the new point's gradient, which nothing would use
+            x = x_new;
+            e = e_new;
+            status = SqpStatus::SlowProgress;
+            break;
+        }
         // A coordinate not evaluable on either side of the new iterate (the problem's domain
         // ends within a finite-difference step) ends the solve there, keeping the progress
         // made: the accepted point is returned with its values, status `GradientFailed`.

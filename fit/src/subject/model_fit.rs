@@ -19,7 +19,7 @@ use crate::gait::design::{
     StabilityMeasure, Tracking, decode, design, encode, polish_run_options,
 };
 use crate::gait::{Gait, SolveError, evaluate_frozen, solve_gait, solve_gait_at_speed};
-use crate::optim::sqp::{IterationRecord, Start};
+use crate::optim::sqp::{IterationRecord, SlowProgress, SqpStatus, Start};
 use crate::poincare::NewtonOptions;
 use crate::subject::coordination::MeasuredCoordination;
 use serde::Serialize;
@@ -75,6 +75,12 @@ pub struct ModelFitSettings {
     pub max_stage_change: f64,
     /// Steps of the parameter continuation from the similar model to the subject's.
     pub homotopy_steps: usize,
+    /// When a continuation stage stops: it only hands the next stage a start, which the
+    /// design's restoration makes feasible (violations below 0.05).
+    pub continuation_progress: SlowProgress,
+    /// When the final stage stops short of the KKT test: feasible, and the tracking cost no
+    /// longer falling.
+    pub final_progress: SlowProgress,
 }
 
 impl Default for ModelFitSettings {
@@ -86,7 +92,10 @@ impl Default for ModelFitSettings {
                 // the bound, not on it
                 stability_margin: 0.01,
                 compliant_impulse_margin: 0.001,
-                max_iterations: 60,
+                // ~2 s each on 2 cores: a fit's time budget (docs/PERFORMANCE.md). Measured on
+                // S01: its final stage still lowering the cost 1–2 % per iteration, 0.50 → 0.21
+                // in 40 iterations and → 0.17 in 60
+                max_iterations: 40,
                 // keep every stage among near-stable orbits: from ρ ≈ 2, where an uncapped
                 // stage ends, the final stage's stability bound stalled (measured on a model
                 // session: the gradient of ρ not evaluable on either side at ρ 1.5)
@@ -99,6 +108,21 @@ impl Default for ModelFitSettings {
             effort_weight: 0.1,
             max_stage_change: 0.05,
             homotopy_steps: 10,
+            // f is mostly the joint tracking, w Σ RMS²: 1 % of it over 5 iterations is 0.5 %
+            // of the RMS (< 0.1° of the 12–18° the patterns sit from the data), where the
+            // solves crept for 40–45 iterations of ~2 s (measured on S01)
+            continuation_progress: SlowProgress {
+                window: 5,
+                min_decrease: 0.01,
+                max_violation: 1e-3,
+            },
+            // within 1e-4 the design's restoration makes the point feasible (measured on
+            // S03: the final stage crept at violations 1e-5–4e-5 for 25 iterations)
+            final_progress: SlowProgress {
+                window: 5,
+                min_decrease: 0.01,
+                max_violation: 1e-4,
+            },
         }
     }
 }
@@ -117,6 +141,10 @@ pub struct FitStage {
     pub stability: bool,
     /// SQP iterations (both design phases).
     pub iterations: usize,
+    /// How the stage's last SQP optimisation stopped (`converged`, `slow_progress`,
+    /// `max_iterations`, …; a restoration after it keeps its reason); `None` when the solve
+    /// could not run.
+    pub status: Option<SqpStatus>,
     /// Largest constraint violation at its end (scaled as in the problem; NaN when the solve
     /// could not run; null in JSON).
     pub violation: f64,
@@ -361,6 +389,11 @@ fn run_stage(
         step_length_m,
         stability: problem.settings.impose_stability,
         iterations: count.load(std::sync::atomic::Ordering::Relaxed),
+        status: match &outcome {
+            Ok(o) => Some(o.sqp.status),
+            Err(DesignError::Infeasible { status, .. }) => Some(*status),
+            Err(_) => None,
+        },
         violation: match &outcome {
             Ok(o) => crate::optim::sqp::violation_inf(&o.sqp.value),
             Err(DesignError::Infeasible { violation, .. }) => *violation,
@@ -419,6 +452,7 @@ pub fn fit_model(
                 step_length_m: None,
                 impose_stability: true,
                 phase1_stability_cap: Some(bound),
+                slow_progress: Some(settings.final_progress),
                 ..settings.design
             },
         );
@@ -455,6 +489,11 @@ pub fn fit_model(
             v0 + w * (targets.speed_m_s - v0),
             l0 + w * (targets.step_length_m - l0),
         );
+        if last && restarts == 0 {
+            // the final stage runs with the steadiest PD gains of its start (measured on S02:
+            // with the library's it stalled 2.1e-2 above the bound, with ε 0.06 s 8.5e-3)
+            gains = steadiest_gains(&model, &z, gains);
+        }
         let mut problem = GaitDesign::new(
             model,
             gains,
@@ -467,6 +506,11 @@ pub fn fit_model(
                 } else {
                     settings.design.phase1_stability_cap
                 },
+                slow_progress: Some(if last {
+                    settings.final_progress
+                } else {
+                    settings.continuation_progress
+                }),
                 ..settings.design
             },
         );
@@ -526,17 +570,8 @@ pub fn fit_model(
                     return Ok(done(g, constraints, stages, false));
                 }
                 stages.push(stage);
-                // tried again from its start with the steadiest PD gains when they differ from
-                // its own (measured: S02's final stalled 3.3e-2 above the bound with the
-                // library's gains, 2.1e-3 with ε 0.05 s; S01's converged with the library's and
-                // not with the steadiest, so they are the second try), else from where it
-                // stopped
-                let steadier = (restarts == 0)
-                    .then(|| steadiest_gains(&model, &z, gains))
-                    .filter(|g| *g != gains);
-                if let Some(g) = steadier {
-                    gains = g;
-                } else if restarts < FINAL_RESTARTS {
+                // tried again from where it stopped
+                if restarts < FINAL_RESTARTS {
                     z = zi;
                 } else {
                     return Err(DesignError::Infeasible {
