@@ -32,7 +32,8 @@ pub struct RunArgs {
     /// (figures, report.html). Default: all four; process,report takes seconds.
     #[arg(long, default_value = "process,fit,export,report")]
     pub stages: String,
-    /// Sessions processed at once (default: one per CPU core).
+    /// Worker threads for the sessions and all their parallel work, the fits' finite
+    /// differences included (default: one per CPU core).
     #[arg(long, value_name = "N")]
     pub jobs: Option<usize>,
     /// Redo every stage even when a session's inputs are unchanged since its outputs were
