@@ -49,13 +49,14 @@ pub fn eigenvalues(g: &Gait, context: &str, margin: Option<f64>) -> DrawResult<F
             1.0 - m
         ))
     );
-    let circle = |r: f64| -> Vec<(f64, f64)> {
+    // a circle of radius r as (x, y) columns, 256 chords
+    let circle = |r: f64| -> (Vec<f64>, Vec<f64>) {
         (0..=256)
             .map(|k| {
                 let a = std::f64::consts::TAU * k as f64 / 256.0;
                 (r * a.cos(), r * a.sin())
             })
-            .collect()
+            .unzip()
     };
     // the plane out to the unit circle, or further where an eigenvalue lies outside it
     let reach = g
@@ -102,15 +103,10 @@ pub fn eigenvalues(g: &Gait, context: &str, margin: Option<f64>) -> DrawResult<F
         let fmt = |v: &f64| format!("{v:.1}");
         style::draw_mesh(&mut chart, "Re λ", "Im λ", 9, Some(&fmt), Some(&fmt))?;
         style::draw_hline(&mut chart, -reach, reach, 0.0)?;
-        let unit = circle(1.0);
-        let xs: Vec<f64> = unit.iter().map(|p| p.0).collect();
-        let ys: Vec<f64> = unit.iter().map(|p| p.1).collect();
-        style::draw_curve(&mut chart, &xs, &ys, &CIRCLE, 0, 0)?;
-        if let Some(m) = margin {
-            let inner = circle(1.0 - m);
-            let xs: Vec<f64> = inner.iter().map(|p| p.0).collect();
-            let ys: Vec<f64> = inner.iter().map(|p| p.1).collect();
-            style::draw_curve(&mut chart, &xs, &ys, &MARGIN, 0, 0)?;
+        let bounds = std::iter::once((1.0, &CIRCLE)).chain(margin.map(|m| (1.0 - m, &MARGIN)));
+        for (r, look) in bounds {
+            let (xs, ys) = circle(r);
+            style::draw_curve(&mut chart, &xs, &ys, look, 0, 0)?;
         }
         style::draw_markers(
             &mut chart,

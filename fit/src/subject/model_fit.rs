@@ -109,7 +109,7 @@ impl Default for ModelFitSettings {
             max_stage_change: 0.05,
             homotopy_steps: 10,
             // f is mostly the joint tracking, w Σ RMS²: 1 % of it over 5 iterations is 0.5 %
-            // of the RMS (< 0.1° of the 12–18° the patterns sit from the data), where the
+            // of the RMS (< 0.1° of the 5–24° the patterns sit from the data), where the
             // solves crept for 40–45 iterations of ~2 s (measured on S01)
             continuation_progress: SlowProgress {
                 window: 5,
@@ -383,22 +383,24 @@ fn run_stage(
         ..Start::default()
     };
     let outcome = design(problem, &from, &counted);
+    let (status, violation) = match &outcome {
+        Ok(o) => (
+            Some(o.sqp.status),
+            crate::optim::sqp::violation_inf(&o.sqp.value),
+        ),
+        Err(DesignError::Infeasible {
+            status, violation, ..
+        }) => (Some(*status), *violation),
+        Err(_) => (None, f64::NAN),
+    };
     let stage = FitStage {
         kind,
         speed_m_s: problem.settings.speed_m_s,
         step_length_m,
         stability: problem.settings.impose_stability,
         iterations: count.load(std::sync::atomic::Ordering::Relaxed),
-        status: match &outcome {
-            Ok(o) => Some(o.sqp.status),
-            Err(DesignError::Infeasible { status, .. }) => Some(*status),
-            Err(_) => None,
-        },
-        violation: match &outcome {
-            Ok(o) => crate::optim::sqp::violation_inf(&o.sqp.value),
-            Err(DesignError::Infeasible { violation, .. }) => *violation,
-            Err(_) => f64::NAN,
-        },
+        status,
+        violation,
         seconds: t.elapsed().as_secs_f64(),
     };
     (outcome, stage)
