@@ -20,8 +20,8 @@ use gaitlab_fit::subject::coordination::{
     heel_strike_offset, measured_coordination,
 };
 use gaitlab_fit::subject::model_fit::{
-    FitTargets, ModelFit, ModelFitError, ModelFitSettings, SimulatedCycle, curve_rms, fit_model,
-    simulated_cycle,
+    FitTargets, MeasuredStride, ModelFit, ModelFitError, ModelFitSettings, SimulatedCycle,
+    curve_rms, fit_model, simulated_cycle,
 };
 use gaitlab_fit::subject::scaling::{Scaled, scale_subject, trial_stiffness};
 use gaitlab_ingest::session::{Session, TrialMode};
@@ -211,11 +211,26 @@ pub fn fit_session(
         step_length_m: 60.0 * six.speed_m_s / six.cadence_steps_min,
         stance_pct: six.stance_pct,
     };
+    // the curves over the gait cycle the fit's cycle stage adds (Fig. 9's): none without a
+    // mean stride of the assisted side
+    let stride = a.cycles.get(&side).map(|c| MeasuredStride {
+        hip_flexion_deg: c.hip_flexion_deg.mean.clone(),
+        knee_flexion_deg: c.knee_flexion_deg.mean.clone(),
+        vertical_grf_bw: c.vertical_grf_bw.mean.clone(),
+        ap_grf_bw: c.ap_grf_bw.mean.clone(),
+    });
     let fit_settings = ModelFitSettings::default();
     let t = std::time::Instant::now();
     let mut stiffness_source = scaled.stiffness_source;
     let mut stiffness_note = None;
-    let fitted = match fit_model(model, &measured, &targets, &fit_settings, progress) {
+    let fitted = match fit_model(
+        model,
+        &measured,
+        stride.as_ref(),
+        &targets,
+        &fit_settings,
+        progress,
+    ) {
         // The library gait's family can end short of the plates' estimate (measured: the
         // 1.10 m/s gait has no periodic orbit 0.5 % stiffer under its patterns, where it still
         // has one 3 % softer). Its models are Table 1-scaled, so the subject's Table 1-scaled
@@ -228,7 +243,14 @@ pub fn fit_session(
             ));
             stiffness_source = "table1_scaled";
             model.stiffness_n_m = table1;
-            fit_model(model, &measured, &targets, &fit_settings, progress)
+            fit_model(
+                model,
+                &measured,
+                stride.as_ref(),
+                &targets,
+                &fit_settings,
+                progress,
+            )
         }
         r => r,
     }
@@ -364,6 +386,7 @@ fn write_outputs(f: &Fit, out: &Path) -> Result<(), FitError> {
             "file": "gait.json",
             "spectral_radius": g.spectral_radius,
             "stability_margin_met": fitted.stability_margin_met,
+            "cycle_fitted": fitted.cycle_fitted,
             "fixed_point_residual": g.fixed_point_residual,
             "peak_torque_nm": g.metrics.peak_torque,
             "vertical_grf_peaks": [g.metrics.vertical_grf_peaks_assisted, g.metrics.vertical_grf_peaks_unassisted],

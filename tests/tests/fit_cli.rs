@@ -169,6 +169,11 @@ fn the_round_trip_gives_the_model_and_its_gait_back() {
         }
     }
     assert_eq!(doc["model_sources"]["stiffness"], "estimated");
+    // the curves over the gait cycle were fitted: the cycle stage ran last and its gait is
+    // the one written
+    let stages = doc["optimisation"]["stages"].as_array().unwrap();
+    assert_eq!(stages.last().unwrap()["kind"], "cycle", "{stages:?}");
+    assert_eq!(doc["gait"]["cycle_fitted"], true);
     let png = std::fs::File::open(out.join("figures/fit_cycle.png")).unwrap();
     let info = png::Decoder::new(std::io::BufReader::new(png))
         .read_info()

@@ -133,6 +133,10 @@ fn every_bundled_subject_is_fitted_exported_and_reported_and_a_broken_one_fails_
             .unwrap()
             .clone();
         assert_eq!(measured["speed_m_s"], trial["speed_m_s"], "{id}");
+        // the curves over the gait cycle in the least squares: the cycle stage's gait
+        let stages = doc["optimisation"]["stages"].as_array().unwrap();
+        assert_eq!(stages.last().unwrap()["kind"], "cycle", "{id}");
+        assert_eq!(doc["gait"]["cycle_fitted"], true, "{id}");
         for f in [
             "fit/gait.json",
             "fit/figures/fit_cycle.png",

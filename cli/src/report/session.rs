@@ -453,12 +453,17 @@ fn fit_view(f: &serde_json::Value, fit_dir: Option<&std::path::Path>) -> FitView
         kv(
             "Optimisation",
             format!(
-                "from the library gait {} (ρ {} at {} m/s once carried to the subject), {} stages, {} s",
+                "from the library gait {} (ρ {} at {} m/s once carried to the subject), {} stages, {} s; the curves over the gait cycle {}",
                 o["start"].as_str().unwrap_or("–"),
                 jnum(&o["start_spectral_radius"], 3),
                 jnum(&o["start_speed_m_s"], 3),
                 o["stages"].as_array().map_or(0, Vec::len),
-                jnum(&o["seconds"], 0)
+                jnum(&o["seconds"], 0),
+                match g["cycle_fitted"].as_bool() {
+                    Some(true) => "fitted (the cycle stage's gait)",
+                    Some(false) => "not fitted (the final stage's gait)",
+                    None => "–",
+                }
             ),
         ),
     ];

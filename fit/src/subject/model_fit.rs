@@ -10,13 +10,15 @@
 //! parameters from that similar model to the subject's ([`continue_to_model`]); then, where the
 //! subject walks faster or with longer steps than the start, a speed and step-length
 //! continuation without the stability bound (an unstable orbit's design is better conditioned
-//! in the reduced space, `gait::nested`), and last the design at the subject's targets with it.
+//! in the reduced space, `gait::nested`), then the design at the subject's targets with it,
+//! and last the same from there with the curves over the gait cycle (hip and knee flexion,
+//! vertical and AP GRF) added to the least squares ([`CycleTracking`]).
 
-use crate::biped::BipedParams;
+use crate::biped::{BipedParams, RunResult, Sample};
 use crate::control::{Coordination, Gains};
 use crate::gait::design::{
-    ACCEPT_VIOLATION, ConstraintRow, DesignError, DesignOutcome, DesignSettings, GaitDesign,
-    StabilityMeasure, Tracking, decode, design, encode, polish_run_options,
+    ACCEPT_VIOLATION, ConstraintRow, CycleTracking, DesignError, DesignOutcome, DesignSettings,
+    GaitDesign, StabilityMeasure, Tracking, decode, design, encode, polish_run_options,
 };
 use crate::gait::{Gait, SolveError, evaluate_frozen, solve_gait, solve_gait_at_speed};
 use crate::optim::sqp::{IterationRecord, SlowProgress, SqpStatus, Start};
@@ -55,6 +57,18 @@ pub struct FitTargets {
     pub stance_pct: f64,
 }
 
+/// The assisted side's measured mean stride, as the analysis reports it: 0–100 % from heel
+/// strike to heel strike at [`CYCLE_POINTS`] points, NaN where the lab has no mean.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MeasuredStride {
+    /// Hip and knee flexion [deg] (docs/conventions.md).
+    pub hip_flexion_deg: Vec<f64>,
+    pub knee_flexion_deg: Vec<f64>,
+    /// Vertical and AP (+ forward) GRF [BW].
+    pub vertical_grf_bw: Vec<f64>,
+    pub ap_grf_bw: Vec<f64>,
+}
+
 /// Weights and limits of the model fit.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct ModelFitSettings {
@@ -81,6 +95,12 @@ pub struct ModelFitSettings {
     /// When the final stage stops short of the KKT test: feasible, and the tracking cost no
     /// longer falling.
     pub final_progress: SlowProgress,
+    /// [`CycleTracking::angle_weight`] and [`CycleTracking::grf_weight`] of the cycle stage,
+    /// which adds the curves over the gait cycle to the final stage's least squares.
+    pub cycle_angle_weight: f64,
+    pub cycle_grf_weight: f64,
+    /// The cycle stage's iteration limit (it runs one design phase).
+    pub cycle_iterations: usize,
 }
 
 impl Default for ModelFitSettings {
@@ -123,6 +143,10 @@ impl Default for ModelFitSettings {
                 min_decrease: 0.01,
                 max_violation: 1e-4,
             },
+            // as the θ-curves' 1e-3 per (1°)²; 1e-3 per (0.05 BW)² of force
+            cycle_angle_weight: 1e-3,
+            cycle_grf_weight: 1e-3,
+            cycle_iterations: 15,
         }
     }
 }
@@ -133,7 +157,9 @@ pub const PHASE1_STABILITY_CAP: f64 = 1.25;
 /// One SQP stage of the fit.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct FitStage {
-    /// `stabilise` (the start at its own speed, without the data), `continuation` or `final`.
+    /// `stabilise` (the start at its own speed, without the data), `continuation`, `final`
+    /// or `cycle` (the final stage's least squares with the curves over the gait cycle, from
+    /// the final stage's gait).
     pub kind: &'static str,
     pub speed_m_s: f64,
     pub step_length_m: f64,
@@ -172,6 +198,10 @@ pub struct ModelFit {
     /// Whether ρ ≤ 1 − margin was reached; false for a gait accepted stable (ρ < 1) inside the
     /// margin ([`stable_within_margin`]).
     pub stability_margin_met: bool,
+    /// Whether the gait is the cycle stage's (the curves over the gait cycle fitted); false
+    /// when no measured stride was given or the cycle stage did not end at a feasible, stable
+    /// gait, and the gait is the final stage's.
+    pub cycle_fitted: bool,
 }
 
 /// Why a fit failed.
@@ -406,13 +436,19 @@ fn run_stage(
     (outcome, stage)
 }
 
+/// How far above a final stage's ρ, stopped inside the stability margin, the cycle stage may
+/// go (S02: its final ρ 0.9985; the cap stays ≤ 1).
+const CYCLE_RHO_SLACK: f64 = 2e-4;
+
 /// Restarts of the final stage from where it stopped infeasible.
 const FINAL_RESTARTS: usize = 2;
 
-/// Fit `model` to the targets and the subject's measured coordination; see the module docs.
+/// Fit `model` to the targets, the subject's measured coordination and (when given) the
+/// assisted side's mean stride; see the module docs.
 pub fn fit_model(
     model: BipedParams,
     measured: &MeasuredCoordination,
+    stride: Option<&MeasuredStride>,
     targets: &FitTargets,
     settings: &ModelFitSettings,
     on_iteration: &(dyn Fn(&IterationRecord) + Sync),
@@ -432,6 +468,7 @@ pub fn fit_model(
         stance_pct: Some((targets.stance_pct, settings.stance_weight)),
         step_length_m: Some((targets.step_length_m, settings.step_weight)),
         effort_weight: settings.effort_weight,
+        cycle: None,
     };
     // An unstable start is stabilised first, at its own speed and without the data, with the
     // final bound from the first iteration: the fit then starts feasible and stays among
@@ -483,6 +520,8 @@ pub fn fit_model(
     // a restart's first gradient is taken at a different anchor)
     let mut restarts = 0;
     let mut k = 0;
+    // the final stage's gait, constraints, whether the margin was met, its z and problem
+    let mut finished = None;
     while k < n {
         k += 1;
         let last = k == n;
@@ -537,24 +576,12 @@ pub fn fit_model(
                 Err(e) => eprintln!("stage {k}/{n}: {e}"),
             }
         }
-        let done = |gait: Gait, constraints, stages, stability_margin_met| ModelFit {
-            // the gait's patterns are frozen at the fixed point: the rows it runs
-            coordination_rms_deg: tracking
-                .rms_deg(&gait.coordination)
-                .map(|r| r.unwrap_or(f64::NAN)),
-            gait,
-            start,
-            start_spectral_radius: carried_rho,
-            start_speed_m_s: carried_speed,
-            stages,
-            constraints,
-            stability_margin_met,
-        };
         match outcome {
             Ok(o) => {
                 stages.push(stage);
                 if last {
-                    return Ok(done(o.gait, o.constraints, stages, true));
+                    finished = Some((o.gait, o.constraints, true, o.sqp.x, problem));
+                    break;
                 }
                 z = o.sqp.x;
             }
@@ -569,7 +596,8 @@ pub fn fit_model(
                 // accepted (two restarts moved S02's by 6e-6)
                 if let Some(g) = stable_within_margin(&problem, &zi, &constraints) {
                     stages.push(stage);
-                    return Ok(done(g, constraints, stages, false));
+                    finished = Some((g, constraints, false, zi, problem));
+                    break;
                 }
                 stages.push(stage);
                 // tried again from where it stopped
@@ -596,7 +624,69 @@ pub fn fit_model(
             Err(e) => return Err(e.into()),
         }
     }
-    unreachable!("the last stage returns")
+    let (mut gait, mut constraints, margin_met, z_final, last) =
+        finished.expect("the loop ends at the final stage's gait or returns");
+    // The cycle stage: the final least squares with the curves over the gait cycle added,
+    // from the final stage's gait. Run last, from a stable feasible gait: with the curves in
+    // every stage S02's fit failed, 9.1e-2 above the ρ bound (docs/subject-fit.md).
+    let mut cycle_fitted = false;
+    if let Some(stride) = stride {
+        // one design phase, ρ capped where the final stage left it: ≤ 0.99, or where that
+        // stopped inside the margin (S02) the start's own ρ as the design measures it, plus
+        // CYCLE_RHO_SLACK to move in (a second phase would stall there again)
+        let mut problem = GaitDesign::new(
+            model,
+            last.gains,
+            DesignSettings {
+                max_iterations: settings.cycle_iterations,
+                impose_stability: false,
+                phase1_stability_cap: Some(bound),
+                ..last.settings
+            },
+        );
+        if !margin_met && let Ok(p) = problem.point(&z_final) {
+            problem.settings.phase1_stability_cap =
+                Some((p.spectral_radius + CYCLE_RHO_SLACK).clamp(bound, 1.0));
+        }
+        problem.tracking = Some(Tracking {
+            step_length_m: Some((targets.step_length_m, settings.step_weight)),
+            cycle: Some(CycleTracking {
+                measured: stride.clone(),
+                angle_weight: settings.cycle_angle_weight,
+                grf_weight: settings.cycle_grf_weight,
+            }),
+            ..tracking.clone()
+        });
+        let (outcome, stage) = run_stage(
+            "cycle",
+            targets.step_length_m,
+            &mut problem,
+            &z_final,
+            on_iteration,
+        );
+        stages.push(stage);
+        // feasible, so within the final stage's ρ (whose margin it meets as that did) and
+        // stable; else the final stage's gait stands (the stage records why)
+        if let Ok(o) = outcome
+            && o.gait.spectral_radius < 1.0
+        {
+            (gait, constraints, cycle_fitted) = (o.gait, o.constraints, true);
+        }
+    }
+    Ok(ModelFit {
+        // the gait's patterns are frozen at the fixed point: the rows it runs
+        coordination_rms_deg: tracking
+            .rms_deg(&gait.coordination)
+            .map(|r| r.unwrap_or(f64::NAN)),
+        gait,
+        start,
+        start_spectral_radius: carried_rho,
+        start_speed_m_s: carried_speed,
+        stages,
+        constraints,
+        stability_margin_met: margin_met,
+        cycle_fitted,
+    })
 }
 
 /// The gait of a final stage that stopped inside the stability margin — every constraint met
@@ -665,52 +755,80 @@ pub struct SimulatedCycle {
     pub unassisted_ap_grf_bw: Vec<f64>,
 }
 
-/// The assisted stride of `g` ([`SimulatedCycle`]); `None` if two cycles do not complete.
+/// The assisted stride of `g` ([`SimulatedCycle`]) from one cycle sampled every 1 ms; `None`
+/// if the cycle does not complete.
 pub fn simulated_cycle(g: &Gait) -> Option<SimulatedCycle> {
-    use crate::biped::{Dynamics, PhaseName, RunOptions, Simulator};
+    use crate::biped::{Dynamics, RunOptions, Simulator};
     let dy = Dynamics::new(g.model);
     let ctrl = g.coordination_controller();
     let opts = RunOptions {
-        steps: 4,
+        steps: 2,
         sample_period_s: 0.001,
         ..g.run_options()
     };
     let r = Simulator::new(&dy, &ctrl, opts).run(&g.fixed_point);
-    if r.failure.is_some() {
+    cycle_of_run(&r, &g.model)
+}
+
+/// The lab's stride ([`SimulatedCycle`]) of a run `r` of `model` over one cycle of a periodic
+/// gait from its section (the assisted swing, its touchdown, the unassisted step): the samples
+/// from the assisted touchdown on, then the assisted swing before it shifted by the period
+/// (on the orbit they are the next cycle's), interpolated to [`CYCLE_POINTS`]. `None` if the
+/// run failed or holds no complete cycle.
+pub fn cycle_of_run(r: &RunResult, model: &BipedParams) -> Option<SimulatedCycle> {
+    use crate::biped::PhaseName;
+    if r.failure.is_some() || r.steps.len() < 2 {
         return None;
     }
-    let t0 = r.samples.iter().find(|s| s.phase == PhaseName::DS1)?.t_s;
-    let period = g.metrics.cycle_time_s;
-    if r.samples.last()?.t_s < t0 + period {
+    let period = r.steps[0].step_time_s + r.steps[1].step_time_s;
+    let samples: Vec<&Sample> = r.samples.iter().filter(|s| s.step < 2).collect();
+    let t0 = samples.iter().find(|s| s.phase == PhaseName::DS1)?.t_s;
+    // (cycle fraction, sample), in order: the touchdown's samples first, the swing's wrapped.
+    // Wrapped by phase, not by the sign of t − t0: the swing's last sample and the touchdown's
+    // first share t0, and a landing leg's spring can carry force at once, so 0 % must be the
+    // touchdown's side and 100 % the swing's whatever the rounding (else the curves, and the
+    // fit's cost, jump between evaluations).
+    let mut at: Vec<(f64, &Sample)> = samples
+        .iter()
+        .map(|s| {
+            let w = (s.t_s - t0) / period;
+            let swing = s.step == 0 && s.phase == PhaseName::AS;
+            (if swing { w + 1.0 } else { w }, *s)
+        })
+        .collect();
+    at.sort_by(|a, b| a.0.total_cmp(&b.0));
+    if at.len() < 2 || period <= 0.0 {
         return None;
     }
-    let bw = g.model.body_weight();
-    let at = |f: &dyn Fn(&crate::biped::Sample) -> f64| -> Vec<f64> {
+    let bw = model.body_weight();
+    let (lt, ls) = (model.thigh_length_m, model.shank_length_m);
+    let curve = |f: &dyn Fn(&Sample) -> f64| -> Vec<f64> {
         (0..CYCLE_POINTS)
             .map(|j| {
-                let t = t0 + period * j as f64 / (CYCLE_POINTS - 1) as f64;
-                let k = r
-                    .samples
-                    .partition_point(|s| s.t_s < t)
-                    .min(r.samples.len() - 1);
-                let (a, b) = (&r.samples[k.saturating_sub(1)], &r.samples[k]);
-                if b.t_s == a.t_s {
-                    return f(b);
+                let w = j as f64 / (CYCLE_POINTS - 1) as f64;
+                let k = at.partition_point(|(v, _)| *v < w);
+                // before the first sample or past the last: the cycle's other end (periodic)
+                let (a, b) = match k {
+                    0 => return f(at[0].1),
+                    k if k == at.len() => return f(at[at.len() - 1].1),
+                    k => (at[k - 1], at[k]),
+                };
+                if b.0 == a.0 {
+                    return f(b.1);
                 }
-                let w = (t - a.t_s) / (b.t_s - a.t_s);
-                f(a) + w * (f(b) - f(a))
+                let u = (w - a.0) / (b.0 - a.0);
+                f(a.1) + u * (f(b.1) - f(a.1))
             })
             .collect()
     };
-    let (lt, ls) = (g.model.thigh_length_m, g.model.shank_length_m);
-    let lab = |s: &crate::biped::Sample| super::synth::lab_leg_angles_deg(s, true, lt, ls);
+    let lab = |s: &Sample| super::synth::lab_leg_angles_deg(s, true, lt, ls);
     Some(SimulatedCycle {
-        hip_flexion_deg: at(&|s| lab(s).0),
-        knee_flexion_deg: at(&|s| lab(s).1),
-        vertical_grf_bw: at(&|s| s.grf_assisted_y_n / bw),
-        ap_grf_bw: at(&|s| s.grf_assisted_x_n / bw),
-        unassisted_vertical_grf_bw: at(&|s| s.grf_unassisted_y_n / bw),
-        unassisted_ap_grf_bw: at(&|s| s.grf_unassisted_x_n / bw),
+        hip_flexion_deg: curve(&|s| lab(s).0),
+        knee_flexion_deg: curve(&|s| lab(s).1),
+        vertical_grf_bw: curve(&|s| s.grf_assisted_y_n / bw),
+        ap_grf_bw: curve(&|s| s.grf_assisted_x_n / bw),
+        unassisted_vertical_grf_bw: curve(&|s| s.grf_unassisted_y_n / bw),
+        unassisted_ap_grf_bw: curve(&|s| s.grf_unassisted_x_n / bw),
     })
 }
 
@@ -729,6 +847,97 @@ pub fn curve_rms(sim: &[f64], measured: &[f64]) -> Option<f64> {
 mod tests {
     use super::*;
     use crate::subject::scaling::{MeasuredLengths, scale};
+
+    /// The stride of one cycle from the section, its swing wrapped by the period, against
+    /// the same stride sampled directly, contiguously, from the assisted touchdown of a
+    /// three-step run on. On the orbit the two agree to the fixed point's residual
+    /// (≤ 1e-9) carried through the curves; in the wrapped swing the 1 ms samples of the two
+    /// runs fall at different instants, so their linear interpolations differ by up to
+    /// ¼ |f''| (1 ms)² — 2.5e-3 for an angle's |f''| < 1e4 °/s² or a force's < 1e4 BW/s².
+    #[test]
+    fn a_wrapped_cycle_is_the_stride_sampled_from_the_touchdown() {
+        use crate::biped::{Dynamics, PhaseName, RunOptions, Simulator};
+        let (_, text) = LIBRARY[2];
+        let g = Gait::from_json(text, "library").unwrap();
+        let wrapped = simulated_cycle(&g).unwrap();
+        let dy = Dynamics::new(g.model);
+        let ctrl = g.coordination_controller();
+        let r = Simulator::new(
+            &dy,
+            &ctrl,
+            RunOptions {
+                steps: 3,
+                sample_period_s: 0.001,
+                ..g.run_options()
+            },
+        )
+        .run(&g.fixed_point);
+        assert!(r.failure.is_none());
+        let t0 = r
+            .samples
+            .iter()
+            .find(|s| s.phase == PhaseName::DS1)
+            .unwrap()
+            .t_s;
+        let period = g.metrics.cycle_time_s;
+        let bw = g.model.body_weight();
+        let (lt, ls) = (g.model.thigh_length_m, g.model.shank_length_m);
+        // not 0 and 100 %: the touchdown itself, where a leg landing bent changes how the lab
+        // draws it (its angles and force step), and the direct run's side of it is rounding's
+        for j in [1, 10, 37, 50, 63, 90, 99] {
+            let t = t0 + period * j as f64 / 100.0;
+            let k = r
+                .samples
+                .partition_point(|s| s.t_s < t)
+                .min(r.samples.len() - 1);
+            let (a, b) = (&r.samples[k - 1], &r.samples[k]);
+            let w = (t - a.t_s) / (b.t_s - a.t_s);
+            let at = |f: &dyn Fn(&Sample) -> f64| f(a) + w * (f(b) - f(a));
+            let lab = |s: &Sample| super::super::synth::lab_leg_angles_deg(s, true, lt, ls);
+            let direct = [
+                at(&|s| lab(s).0),
+                at(&|s| lab(s).1),
+                at(&|s| s.grf_assisted_y_n / bw),
+                at(&|s| s.grf_assisted_x_n / bw),
+                at(&|s| s.grf_unassisted_y_n / bw),
+            ];
+            let got = [
+                wrapped.hip_flexion_deg[j],
+                wrapped.knee_flexion_deg[j],
+                wrapped.vertical_grf_bw[j],
+                wrapped.ap_grf_bw[j],
+                wrapped.unassisted_vertical_grf_bw[j],
+            ];
+            for (d, g) in direct.iter().zip(got) {
+                assert!((d - g).abs() < 2.5e-3, "{j} %: {g} against {d}");
+            }
+        }
+    }
+
+    /// The cycle terms against a hand sum: measured = simulated + 2° (hip), −1° (knee),
+    /// +0.1 BW (vertical), a NaN AP curve (adds nothing): w_a (4 + 1) + w_g (0.1 / 0.05)².
+    #[test]
+    fn the_cycle_terms_are_the_weighted_mean_squares_of_the_curves() {
+        let (_, text) = LIBRARY[2];
+        let sim = simulated_cycle(&Gait::from_json(text, "library").unwrap()).unwrap();
+        let shift = |v: &[f64], d: f64| v.iter().map(|x| x + d).collect::<Vec<_>>();
+        let tracking = CycleTracking {
+            measured: MeasuredStride {
+                hip_flexion_deg: shift(&sim.hip_flexion_deg, 2.0),
+                knee_flexion_deg: shift(&sim.knee_flexion_deg, -1.0),
+                vertical_grf_bw: shift(&sim.vertical_grf_bw, 0.1),
+                ap_grf_bw: vec![f64::NAN; CYCLE_POINTS],
+            },
+            angle_weight: 1e-3,
+            grf_weight: 2e-3,
+        };
+        let expected = 1e-3 * 5.0 + 2e-3 * 4.0;
+        assert!(
+            (tracking.cost(&sim) - expected).abs() < 1e-12,
+            "{}",
+            tracking.cost(&sim)
+        );
+    }
 
     #[test]
     fn the_library_gaits_load_and_are_stable() {
