@@ -223,14 +223,17 @@ pub fn fit_session(
     let t = std::time::Instant::now();
     let mut stiffness_source = scaled.stiffness_source;
     let mut stiffness_note = None;
-    let fitted = match fit_model(
-        model,
-        &measured,
-        stride.as_ref(),
-        &targets,
-        &fit_settings,
-        progress,
-    ) {
+    let fit_with = |model| {
+        fit_model(
+            model,
+            &measured,
+            stride.as_ref(),
+            &targets,
+            &fit_settings,
+            progress,
+        )
+    };
+    let fitted = match fit_with(model) {
         // The library gait's family can end short of the plates' estimate (measured: the
         // 1.10 m/s gait has no periodic orbit 0.5 % stiffer under its patterns, where it still
         // has one 3 % softer). Its models are Table 1-scaled, so the subject's Table 1-scaled
@@ -243,14 +246,7 @@ pub fn fit_session(
             ));
             stiffness_source = "table1_scaled";
             model.stiffness_n_m = table1;
-            fit_model(
-                model,
-                &measured,
-                stride.as_ref(),
-                &targets,
-                &fit_settings,
-                progress,
-            )
+            fit_with(model)
         }
         r => r,
     }
