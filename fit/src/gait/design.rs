@@ -36,7 +36,7 @@ use crate::optim::sqp::{
     Start, solve, violation_inf,
 };
 use crate::poincare::{NewtonOptions, jacobian};
-use crate::subject::model_fit::MeasuredStride;
+use crate::subject::model_fit::CycleTracking;
 use serde::{Deserialize, Serialize};
 
 /// Kreisselmeier–Steinhauser aggregate: a smooth upper bound of max(v) within ln(n)/k of it.
@@ -373,39 +373,6 @@ pub struct Tracking {
     pub effort_weight: f64,
     /// The curves over the gait cycle (Fig. 9's); `None`: not fitted.
     pub cycle: Option<CycleTracking>,
-}
-
-/// The assisted leg's measured mean stride against the design cycle's
-/// ([`crate::subject::model_fit::cycle_of_run`]), with the weights of their mean squared
-/// residuals:
-///
-/// ```text
-/// f += w_angle · (RMS_hip² + RMS_knee²) / (1°)²  +  w_grf · (RMS_vertical² + RMS_AP²) / (0.05 BW)²
-/// ```
-#[derive(Debug, Clone, PartialEq)]
-pub struct CycleTracking {
-    pub measured: MeasuredStride,
-    pub angle_weight: f64,
-    pub grf_weight: f64,
-}
-
-/// The GRF unit of [`CycleTracking`]'s weight [BW].
-pub const CYCLE_GRF_UNIT_BW: f64 = 0.05;
-
-impl CycleTracking {
-    /// The weighted sum of squares of `sim` against the measured curves; a measured curve with
-    /// no finite point adds nothing.
-    pub fn cost(&self, sim: &crate::subject::model_fit::SimulatedCycle) -> f64 {
-        use crate::subject::model_fit::curve_rms;
-        let ms = |s: &[f64], m: &[f64]| curve_rms(s, m).map_or(0.0, |r| r * r);
-        let m = &self.measured;
-        self.angle_weight
-            * (ms(&sim.hip_flexion_deg, &m.hip_flexion_deg)
-                + ms(&sim.knee_flexion_deg, &m.knee_flexion_deg))
-            + self.grf_weight
-                * (ms(&sim.vertical_grf_bw, &m.vertical_grf_bw) + ms(&sim.ap_grf_bw, &m.ap_grf_bw))
-                / (CYCLE_GRF_UNIT_BW * CYCLE_GRF_UNIT_BW)
-    }
 }
 
 impl Tracking {

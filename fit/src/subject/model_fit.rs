@@ -17,8 +17,8 @@
 use crate::biped::{BipedParams, RunResult, Sample};
 use crate::control::{Coordination, Gains};
 use crate::gait::design::{
-    ACCEPT_VIOLATION, ConstraintRow, CycleTracking, DesignError, DesignOutcome, DesignSettings,
-    GaitDesign, StabilityMeasure, Tracking, decode, design, encode, polish_run_options,
+    ACCEPT_VIOLATION, ConstraintRow, DesignError, DesignOutcome, DesignSettings, GaitDesign,
+    StabilityMeasure, Tracking, decode, design, encode, polish_run_options,
 };
 use crate::gait::{Gait, SolveError, evaluate_frozen, solve_gait, solve_gait_at_speed};
 use crate::optim::sqp::{IterationRecord, SlowProgress, SqpStatus, Start};
@@ -67,6 +67,38 @@ pub struct MeasuredStride {
     /// Vertical and AP (+ forward) GRF [BW].
     pub vertical_grf_bw: Vec<f64>,
     pub ap_grf_bw: Vec<f64>,
+}
+
+/// The assisted leg's measured mean stride against the design cycle's
+/// ([`cycle_of_run`]), with the weights of their mean squared
+/// residuals:
+///
+/// ```text
+/// f += w_angle · (RMS_hip² + RMS_knee²) / (1°)²  +  w_grf · (RMS_vertical² + RMS_AP²) / (0.05 BW)²
+/// ```
+#[derive(Debug, Clone, PartialEq)]
+pub struct CycleTracking {
+    pub measured: MeasuredStride,
+    pub angle_weight: f64,
+    pub grf_weight: f64,
+}
+
+/// The GRF unit of [`CycleTracking`]'s weight [BW].
+pub const CYCLE_GRF_UNIT_BW: f64 = 0.05;
+
+impl CycleTracking {
+    /// The weighted sum of squares of `sim` against the measured curves; a measured curve with
+    /// no finite point adds nothing.
+    pub fn cost(&self, sim: &SimulatedCycle) -> f64 {
+        let ms = |s: &[f64], m: &[f64]| curve_rms(s, m).map_or(0.0, |r| r * r);
+        let m = &self.measured;
+        self.angle_weight
+            * (ms(&sim.hip_flexion_deg, &m.hip_flexion_deg)
+                + ms(&sim.knee_flexion_deg, &m.knee_flexion_deg))
+            + self.grf_weight
+                * (ms(&sim.vertical_grf_bw, &m.vertical_grf_bw) + ms(&sim.ap_grf_bw, &m.ap_grf_bw))
+                / (CYCLE_GRF_UNIT_BW * CYCLE_GRF_UNIT_BW)
+    }
 }
 
 /// Weights and limits of the model fit.
@@ -649,7 +681,6 @@ pub fn fit_model(
                 Some((p.spectral_radius + CYCLE_RHO_SLACK).clamp(bound, 1.0));
         }
         problem.tracking = Some(Tracking {
-            step_length_m: Some((targets.step_length_m, settings.step_weight)),
             cycle: Some(CycleTracking {
                 measured: stride.clone(),
                 angle_weight: settings.cycle_angle_weight,
