@@ -166,9 +166,9 @@ where
 }
 
 /// Damped Newton on P(x) − x = 0 with a central-difference Jacobian; the step is halved
-/// (up to 10 times) until the residual decreases and the map evaluates. The Jacobian is kept
-/// for the next iteration while a step cuts the residual at least tenfold (chord steps near
-/// the solution), and recomputed otherwise.
+/// (up to 10 times) until the residual decreases and the map evaluates. After an accepted
+/// step the Jacobian is carried to the next iteration with Broyden's update; it is recomputed
+/// only when no step along it is accepted.
 pub fn fixed_point<E, F>(
     map: &mut F,
     x0: &[f64],
@@ -194,9 +194,9 @@ where
     newton(&mut Parallel(map), x0, None, opt)
 }
 
-/// [`fixed_point_parallel`] starting with chord steps on a known Jacobian `jac0` of P near
-/// `x0` (replaced by a fresh one as soon as a step fails to cut the residual tenfold): a
-/// sequence of nearby solves pays for one Jacobian instead of one each.
+/// [`fixed_point_parallel`] starting from a known Jacobian `jac0` of P near `x0` (updated by
+/// Broyden, replaced by a fresh one when no step along it is accepted): a sequence of nearby
+/// solves pays for one Jacobian instead of one each.
 pub fn fixed_point_seeded<E, F>(
     map: &F,
     x0: &[f64],
@@ -267,9 +267,17 @@ where
         }
         match accepted {
             Some((xn, pn, rn)) => {
-                if rn <= 0.1 * r {
-                    jac = Some(j);
+                // Broyden's rank-one update (J s = Δp along the step taken): no map
+                // evaluations, and the steps stay superlinear where the step moved J itself
+                // (a fixed point shifted along a weakly damped mode)
+                let s = DVector::from_iterator(n, xn.iter().zip(&x).map(|(a, b)| a - b));
+                let dp = DVector::from_iterator(n, pn.iter().zip(&px).map(|(a, b)| a - b));
+                let ss = s.dot(&s);
+                let mut j = j;
+                if ss > 0.0 {
+                    j += (dp - &j * &s) * s.transpose() / ss;
                 }
+                jac = Some(j);
                 x = xn;
                 px = pn;
                 r = rn;
@@ -359,5 +367,31 @@ mod tests {
         for (a, b) in ev.iter().zip([0.4, 0.5, 0.8]) {
             assert!((a - b).abs() < 1e-8, "{ev:?}");
         }
+    }
+
+    #[test]
+    fn broyden_steps_reach_a_shifted_fixed_point_without_a_fresh_jacobian() {
+        // P(x) = x − (x³ − 1) (a simple root at 1, g' = 3 there), seeded with P' at 1.3,
+        // where g' = 5.07: chord steps on the seed contract only by 1 − 3/5.07 ≈ 0.41 per
+        // step (~30 steps to 1e-12); Broyden's update (here the secant method) is superlinear.
+        // Either way each step takes one map, never the 2n of a fresh Jacobian.
+        let count = std::sync::atomic::AtomicUsize::new(0);
+        let map = |x: &[f64]| -> Result<Vec<f64>, String> {
+            count.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+            Ok(vec![x[0] - (x[0].powi(3) - 1.0)])
+        };
+        let seed = DMatrix::from_element(1, 1, 1.0 - 3.0 * 1.3f64.powi(2));
+        let opt = NewtonOptions {
+            tol: 1e-12,
+            final_jacobian: false,
+            ..NewtonOptions::default()
+        };
+        let fp = fixed_point_seeded(&map, &[1.2], seed, &opt).unwrap();
+        assert!((fp.x[0] - 1.0).abs() < 1e-12, "{fp:?}");
+        assert_eq!(
+            count.load(std::sync::atomic::Ordering::Relaxed),
+            fp.iterations + 1
+        );
+        assert!(fp.iterations <= 9, "{fp:?}");
     }
 }

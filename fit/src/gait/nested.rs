@@ -10,15 +10,26 @@
 //! where an eigenvalue of J nears 1 — the fold where the periodic orbit ceases to exist, which
 //! is exactly where the optimiser should be told "not evaluable".
 //!
-//! Each Newton solve starts from the fixed point of the last accepted iterate, with that
-//! point's Jacobian for chord steps (a fresh one only when a chord step stalls). The anchor
-//! moves only in [`Problem::accept`], which the SQP calls sequentially, so the parallel
-//! finite differences stay deterministic.
+//! Each Newton solve starts from the last accepted iterate's fixed point moved by its
+//! first-order sensitivity, x0 + dx*/dz_p · Δz_p (once the gradients there have given it), with
+//! that point's Jacobian, Broyden-updated along the way (a fresh one only when no step along it
+//! is accepted). The anchor moves only in [`Problem::accept`] and its sensitivity only in
+//! [`Problem::gradients`], which the SQP calls sequentially, so results stay deterministic.
+//!
+//! The gradients at an accepted iterate come from the implicit function theorem rather than
+//! from finite differences through the inner solve: central differences of the simultaneous
+//! form's point over (x, z_p) at the fixed point, then dx*/dz_p = −(∂R/∂x)⁻¹ ∂R/∂z_p with R the
+//! periodicity rows, and each row's reduced gradient ∂g/∂z_p + ∂g/∂x · dx*/dz_p. Why: the
+//! re-matched patterns' return map has an eigenvalue near 1 (1.008 on the 1.10 m/s library
+//! gait), so a step of z_p moves x* by ~30× the step, each shifted fixed point took 4–67 maps,
+//! and x*(z_p) curves enough on that scale that the differences through it were off by up to
+//! 10 % in the cost and in sign in the NEC2 row (the test below). The point itself needs no
+//! Newton solve (34 points, no shifted fixed point) and carries no inner-tolerance noise.
 
 use super::design::{GaitDesign, Layout, decode};
 use crate::biped::{RunOptions, Simulator};
 use crate::control::Controller;
-use crate::optim::sqp::{Evaluation, NotEvaluable, Problem};
+use crate::optim::sqp::{Evaluation, Gradients, NotEvaluable, Problem, SqpSettings, fd_gradients};
 use crate::poincare::{NewtonOptions, fixed_point_parallel, fixed_point_seeded};
 use nalgebra::DMatrix;
 use std::sync::RwLock;
@@ -42,6 +53,9 @@ struct Anchor {
     zp: Vec<f64>,
     x: [f64; 4],
     jacobian: DMatrix<f64>,
+    /// dx*/dz_p at the anchor, once [`NestedDesign::gradients`] has computed it: the
+    /// first-order predictor of the next solves' starts.
+    sensitivity: Option<DMatrix<f64>>,
 }
 
 /// The design problem over the patterns only (see the module doc).
@@ -76,7 +90,12 @@ impl<'a> NestedDesign<'a> {
         Ok(Self {
             inner,
             feasibility_only: false,
-            anchor: RwLock::new(Anchor { zp, x, jacobian }),
+            anchor: RwLock::new(Anchor {
+                zp,
+                x,
+                jacobian,
+                sensitivity: None,
+            }),
         })
     }
 
@@ -127,7 +146,16 @@ impl<'a> NestedDesign<'a> {
             if a.zp == zp {
                 return Ok(a.x);
             }
-            (a.x, a.jacobian.clone())
+            let mut x0 = a.x;
+            if let Some(sens) = &a.sensitivity {
+                let dz = nalgebra::DVector::from_iterator(
+                    zp.len(),
+                    zp.iter().zip(&a.zp).map(|(z, z0)| z - z0),
+                );
+                let dx = sens * dz;
+                x0.iter_mut().zip(dx.iter()).for_each(|(x, d)| *x += d);
+            }
+            (x0, a.jacobian.clone())
         };
         Self::solve(self.inner, zp, &x0, Some(j0))
     }
@@ -135,6 +163,31 @@ impl<'a> NestedDesign<'a> {
     /// The full design vector (fixed point and patterns) of z_p.
     pub fn full_vector(&self, zp: &[f64]) -> Result<Vec<f64>, NotEvaluable> {
         Ok(full(&self.fixed_point(zp)?, zp))
+    }
+}
+
+/// Relative step of [`NestedDesign::gradients`]' differences over (x, z_p), below the SQP's
+/// 1e-5: off the orbit, the NEC2 row varies on that scale of x (measured on the 1.10 m/s
+/// library gait: its reduced gradient −495 at 1e-5 against 16.2 at 1e-6 and 1e-7, where the
+/// differences through the fixed point agree). No Newton solve stands between the two sides,
+/// so the smaller step costs nothing; the map's noise (≈ 1e-13) stays 1e-7 of it.
+const IMPLICIT_FD_STEP: f64 = 1e-6;
+
+/// The simultaneous form (section state and patterns, periodicity among the equalities) as a
+/// problem, for the finite differences of [`NestedDesign::gradients`].
+struct Simultaneous<'a>(&'a GaitDesign);
+
+impl Problem for Simultaneous<'_> {
+    fn dim(&self) -> usize {
+        Layout::N
+    }
+
+    fn eval(&self, z: &[f64]) -> Result<Evaluation, NotEvaluable> {
+        Ok(self.0.point(z)?.value)
+    }
+
+    fn bounds(&self) -> (Vec<f64>, Vec<f64>) {
+        self.0.bounds()
     }
 }
 
@@ -158,6 +211,54 @@ impl Problem for NestedDesign<'_> {
         (patterns_of(&lo), patterns_of(&hi))
     }
 
+    fn gradients(
+        &self,
+        zp: &[f64],
+        _at: &Evaluation,
+        settings: &SqpSettings,
+    ) -> Option<(Gradients, usize)> {
+        let x = {
+            let a = self.anchor.read().unwrap_or_else(|e| e.into_inner());
+            (a.zp == zp).then_some(a.x)?
+        };
+        let z = full(&x, zp);
+        let full_problem = Simultaneous(self.inner);
+        let base = full_problem.eval(&z).ok()?;
+        let (lo, hi) = full_problem.bounds();
+        let settings = SqpSettings {
+            fd_step: IMPLICIT_FD_STEP,
+            ..*settings
+        };
+        let (g, evals) = fd_gradients(&full_problem, &z, &base, &settings, &lo, &hi, 0).ok()?;
+        let (nx, np) = (PERIODICITY_ROWS, zp.len());
+        let r_x = DMatrix::from_fn(nx, nx, |i, j| g.eq[i][j]);
+        let r_p = DMatrix::from_fn(nx, np, |i, j| g.eq[i][nx + j]);
+        // dx*/dz_p; singular only at the fold, where the SQP's own differences take over
+        let dx = -r_x.lu().solve(&r_p)?;
+        {
+            let mut a = self.anchor.write().unwrap_or_else(|e| e.into_inner());
+            if a.zp == zp {
+                a.sensitivity = Some(dx.clone());
+            }
+        }
+        let reduce = |row: &[f64]| -> Vec<f64> {
+            (0..np)
+                .map(|j| row[nx + j] + (0..nx).map(|i| row[i] * dx[(i, j)]).sum::<f64>())
+                .collect()
+        };
+        let f = if self.feasibility_only {
+            vec![0.0; np]
+        } else {
+            reduce(&g.f)
+        };
+        let reduced = Gradients {
+            f,
+            eq: g.eq[nx..].iter().map(|r| reduce(r)).collect(),
+            ineq: g.ineq.iter().map(|r| reduce(r)).collect(),
+        };
+        Some((reduced, evals + 1))
+    }
+
     fn accept(&self, zp: &[f64]) {
         // An accepted iterate was evaluable, so its fixed point exists; should the Jacobian
         // fail there, the old anchor stays (a later solve recomputes a fresh Jacobian anyway).
@@ -169,7 +270,67 @@ impl Problem for NestedDesign<'_> {
                 zp: zp.to_vec(),
                 x,
                 jacobian,
+                sensitivity: None,
             };
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::gait::Gait;
+    use crate::gait::design::{DesignSettings, encode, sqp_settings};
+    use crate::subject::model_fit::{LIBRARY, ModelFitSettings};
+
+    #[test]
+    fn implicit_gradients_match_differences_through_the_fixed_point() {
+        // The 1.10 m/s library gait under the fit's design settings, NEC2 on: the reduced
+        // gradients of the implicit function theorem against central differences of the
+        // reduced problem itself (each side a Newton solve of the shifted fixed point).
+        let (name, text) = LIBRARY[2];
+        let g = Gait::from_json(text, name).expect("the library gaits are valid");
+        let fit = ModelFitSettings::default();
+        let mut design = GaitDesign::new(
+            g.model,
+            g.coordination.gains,
+            DesignSettings {
+                speed_m_s: g.metrics.speed_m_s,
+                step_length_m: None,
+                ..fit.design
+            },
+        );
+        design.stability = true;
+        let z = encode(&g.coordination, &g.fixed_point);
+        let nested = NestedDesign::new(&design, &z).expect("the library gait has a fixed point");
+        let zp = patterns_of(&z);
+        let at = nested.eval(&zp).expect("evaluable");
+        let settings = sqp_settings(&design.settings);
+        let (implicit, evals) = nested
+            .gradients(&zp, &at, &settings)
+            .expect("the implicit gradients evaluate at the anchor");
+        // one point and two per coordinate of the section state and the patterns
+        assert_eq!(evals, 1 + 2 * Layout::N);
+        let (lo, hi) = nested.bounds();
+        // the reference at the same step: at the SQP's 1e-5 the differences through the
+        // shifted fixed points are themselves off by up to 10 % (f) and in sign (NEC2)
+        let settings = SqpSettings {
+            fd_step: IMPLICIT_FD_STEP,
+            ..settings
+        };
+        let (through, _) = fd_gradients(&nested, &zp, &at, &settings, &lo, &hi, 0)
+            .expect("the differences evaluate");
+        let rows = std::iter::once((&implicit.f, &through.f))
+            .chain(implicit.eq.iter().zip(&through.eq))
+            .chain(implicit.ineq.iter().zip(&through.ineq));
+        let mut worst: f64 = 0.0;
+        for (a, b) in rows {
+            for (x, y) in a.iter().zip(b) {
+                worst = worst.max((x - y).abs() / y.abs().max(1.0));
+            }
+        }
+        // measured 1.7e-3, in the NEC2 row (its own differenced Jacobian's noise); at a step
+        // of 1e-5 the implicit NEC2 row is off by 180×
+        assert!(worst < 5e-3, "worst relative difference {worst:e}");
     }
 }

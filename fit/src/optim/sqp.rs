@@ -66,8 +66,15 @@ pub trait Problem: Sync {
             vec![f64::INFINITY; self.dim()],
         )
     }
-    /// Analytic gradients; `None` (the default) means central finite differences.
-    fn gradients(&self, _x: &[f64], _at: &Evaluation) -> Option<Gradients> {
+    /// Gradients computed by the problem itself, with the evaluations they took; `None` (the
+    /// default, or where the problem's own way fails) means central finite differences of
+    /// [`Problem::eval`] ([`fd_gradients`]).
+    fn gradients(
+        &self,
+        _x: &[f64],
+        _at: &Evaluation,
+        _settings: &SqpSettings,
+    ) -> Option<(Gradients, usize)> {
         None
     }
     /// Told of every accepted iterate, in order, before the gradients there are taken (a
@@ -241,8 +248,9 @@ fn matvec(m: &[f64], n: usize, v: &[f64]) -> Vec<f64> {
 }
 
 /// Central-difference gradients, coordinates in parallel; one-sided where a side is out of
-/// bounds or not evaluable.
-fn fd_gradients<P: Problem>(
+/// bounds `lo`/`hi` or not evaluable. Returns the gradients and the evaluations they took;
+/// `iteration` only labels the error.
+pub fn fd_gradients<P: Problem>(
     p: &P,
     x: &[f64],
     at: &Evaluation,
@@ -511,7 +519,8 @@ pub fn solve<P: Problem>(
     let mut evaluations = 1;
     let grads =
         |x: &[f64], e: &Evaluation, it: usize, evals: &mut usize| -> Result<Gradients, SqpError> {
-            if let Some(g) = p.gradients(x, e) {
+            if let Some((g, k)) = p.gradients(x, e, s) {
+                *evals += k;
                 return Ok(g);
             }
             let (g, k) = fd_gradients(p, x, e, s, &lo, &hi, it)?;
