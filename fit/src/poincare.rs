@@ -18,6 +18,10 @@ pub struct NewtonOptions {
     pub max_iter: usize,
     /// Compute the Jacobian and spectrum at the converged point (2n map evaluations).
     pub final_jacobian: bool,
+    /// Carry the Jacobian from step to step by Broyden's update, recomputing it only when no
+    /// step along it is accepted; off, it is kept only while a step cuts the residual tenfold
+    /// (chord steps near the solution) and recomputed otherwise.
+    pub broyden: bool,
 }
 
 impl Default for NewtonOptions {
@@ -28,6 +32,7 @@ impl Default for NewtonOptions {
             tol: 1e-11,
             max_iter: 30,
             final_jacobian: true,
+            broyden: false,
         }
     }
 }
@@ -166,9 +171,10 @@ where
 }
 
 /// Damped Newton on P(x) − x = 0 with a central-difference Jacobian; the step is halved
-/// (up to 10 times) until the residual decreases and the map evaluates. After an accepted
-/// step the Jacobian is carried to the next iteration with Broyden's update; it is recomputed
-/// only when no step along it is accepted.
+/// (up to 10 times) until the residual decreases and the map evaluates. The Jacobian is kept
+/// for the next iteration while a step cuts the residual at least tenfold (chord steps near
+/// the solution), and recomputed otherwise — or, with [`NewtonOptions::broyden`], carried by
+/// Broyden's update after every accepted step.
 pub fn fixed_point<E, F>(
     map: &mut F,
     x0: &[f64],
@@ -194,9 +200,9 @@ where
     newton(&mut Parallel(map), x0, None, opt)
 }
 
-/// [`fixed_point_parallel`] starting from a known Jacobian `jac0` of P near `x0` (updated by
-/// Broyden, replaced by a fresh one when no step along it is accepted): a sequence of nearby
-/// solves pays for one Jacobian instead of one each.
+/// [`fixed_point_parallel`] starting with chord steps on a known Jacobian `jac0` of P near
+/// `x0` (replaced by a fresh one as [`fixed_point`] says): a sequence of nearby solves pays for
+/// one Jacobian instead of one each.
 pub fn fixed_point_seeded<E, F>(
     map: &F,
     x0: &[f64],
@@ -267,17 +273,21 @@ where
         }
         match accepted {
             Some((xn, pn, rn)) => {
-                // Broyden's rank-one update (J s = Δp along the step taken): no map
-                // evaluations, and the steps stay superlinear where the step moved J itself
-                // (a fixed point shifted along a weakly damped mode)
-                let s = DVector::from_iterator(n, xn.iter().zip(&x).map(|(a, b)| a - b));
-                let dp = DVector::from_iterator(n, pn.iter().zip(&px).map(|(a, b)| a - b));
-                let ss = s.dot(&s);
-                let mut j = j;
-                if ss > 0.0 {
-                    j += (dp - &j * &s) * s.transpose() / ss;
+                if opt.broyden {
+                    // Broyden's rank-one update (J s = Δp along the step taken): no map
+                    // evaluations, and the steps stay superlinear where the step moved J
+                    // itself (a fixed point shifted along a weakly damped mode)
+                    let s = DVector::from_iterator(n, xn.iter().zip(&x).map(|(a, b)| a - b));
+                    let dp = DVector::from_iterator(n, pn.iter().zip(&px).map(|(a, b)| a - b));
+                    let ss = s.dot(&s);
+                    let mut j = j;
+                    if ss > 0.0 {
+                        j += (dp - &j * &s) * s.transpose() / ss;
+                    }
+                    jac = Some(j);
+                } else if rn <= 0.1 * r {
+                    jac = Some(j);
                 }
-                jac = Some(j);
                 x = xn;
                 px = pn;
                 r = rn;
@@ -373,8 +383,8 @@ mod tests {
     fn broyden_steps_reach_a_shifted_fixed_point_without_a_fresh_jacobian() {
         // P(x) = x − (x³ − 1) (a simple root at 1, g' = 3 there), seeded with P' at 1.3,
         // where g' = 5.07: chord steps on the seed contract only by 1 − 3/5.07 ≈ 0.41 per
-        // step (~30 steps to 1e-12); Broyden's update (here the secant method) is superlinear.
-        // Either way each step takes one map, never the 2n of a fresh Jacobian.
+        // step (~30 steps to 1e-12); Broyden's update (here the secant method) is superlinear,
+        // each step one map, never the 2n of a fresh Jacobian
         let count = std::sync::atomic::AtomicUsize::new(0);
         let map = |x: &[f64]| -> Result<Vec<f64>, String> {
             count.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
@@ -384,14 +394,24 @@ mod tests {
         let opt = NewtonOptions {
             tol: 1e-12,
             final_jacobian: false,
+            broyden: true,
             ..NewtonOptions::default()
         };
-        let fp = fixed_point_seeded(&map, &[1.2], seed, &opt).unwrap();
+        let fp = fixed_point_seeded(&map, &[1.2], seed.clone(), &opt).unwrap();
         assert!((fp.x[0] - 1.0).abs() < 1e-12, "{fp:?}");
         assert_eq!(
             count.load(std::sync::atomic::Ordering::Relaxed),
             fp.iterations + 1
         );
         assert!(fp.iterations <= 9, "{fp:?}");
+        // without it, the chord steps' linear rate recomputes the Jacobian (2 maps in 1-D)
+        count.store(0, std::sync::atomic::Ordering::Relaxed);
+        let plain = NewtonOptions {
+            broyden: false,
+            ..opt
+        };
+        let fp = fixed_point_seeded(&map, &[1.2], seed, &plain).unwrap();
+        assert!((fp.x[0] - 1.0).abs() < 1e-12, "{fp:?}");
+        assert!(count.load(std::sync::atomic::Ordering::Relaxed) > fp.iterations + 1);
     }
 }

@@ -165,6 +165,12 @@ pub struct DesignSettings {
     /// What NEC2 bounds: the Gelfand bound (smooth, conservative for a non-normal Jacobian) or
     /// the spectral radius itself (exact; kinks where two eigenvalues trade places).
     pub stability_measure: StabilityMeasure,
+    /// Reduced gradients by the implicit function theorem, solves started from the predicted
+    /// fixed point and Newton's Jacobian carried by Broyden's update (`gait::nested`), instead
+    /// of differences through the shifted fixed points. Off by default: exact where the
+    /// default's are 10 % off, and 3× faster on S03, it stalled S02's stability bound and the
+    /// round trip's final stage (docs/PERFORMANCE.md, 2026-12-13).
+    pub implicit_gradients: bool,
 }
 
 /// The quantity NEC2 keeps below 1 − margin.
@@ -203,6 +209,7 @@ impl Default for DesignSettings {
             phase1_stability_cap: None,
             impose_stability: true,
             stability_measure: StabilityMeasure::Gelfand,
+            implicit_gradients: false,
         }
     }
 }

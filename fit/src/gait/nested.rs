@@ -10,14 +10,15 @@
 //! where an eigenvalue of J nears 1 — the fold where the periodic orbit ceases to exist, which
 //! is exactly where the optimiser should be told "not evaluable".
 //!
-//! Each Newton solve starts from the last accepted iterate's fixed point moved by its
-//! first-order sensitivity, x0 + dx*/dz_p · Δz_p (once the gradients there have given it), with
-//! that point's Jacobian, Broyden-updated along the way (a fresh one only when no step along it
-//! is accepted). The anchor moves only in [`Problem::accept`] and its sensitivity only in
-//! [`Problem::gradients`], which the SQP calls sequentially, so results stay deterministic.
+//! Each Newton solve starts from the fixed point of the last accepted iterate, with that
+//! point's Jacobian for chord steps (a fresh one only when a chord step stalls). The anchor
+//! moves only in [`Problem::accept`], which the SQP calls sequentially, so the parallel
+//! finite differences stay deterministic.
 //!
-//! The gradients at an accepted iterate come from the implicit function theorem rather than
-//! from finite differences through the inner solve: central differences of the simultaneous
+//! With [`DesignSettings::implicit_gradients`](super::design::DesignSettings) the solves
+//! start from the anchor moved by its first-order sensitivity, x0 + dx*/dz_p · Δz_p, with the
+//! Jacobian Broyden-updated, and the gradients at an accepted iterate come from the implicit
+//! function theorem rather than from finite differences through the inner solve: central differences of the simultaneous
 //! form's point over (x, z_p) at the fixed point, then dx*/dz_p = −(∂R/∂x)⁻¹ ∂R/∂z_p with R the
 //! periodicity rows, and each row's reduced gradient ∂g/∂z_p + ∂g/∂x · dx*/dz_p. Why: the
 //! re-matched patterns' return map has an eigenvalue near 1 (1.008 on the 1.10 m/s library
@@ -25,6 +26,8 @@
 //! and x*(z_p) curves enough on that scale that the differences through it were off by up to
 //! 10 % in the cost and in sign in the NEC2 row (the test below). The point itself needs no
 //! Newton solve (34 points, no shifted fixed point) and carries no inner-tolerance noise.
+//! Off by default: on the bundled subjects it stalled S02's stability bound and the round
+//! trip's final stage (docs/PERFORMANCE.md "Implicit gradients").
 
 use super::design::{GaitDesign, Layout, decode};
 use crate::biped::{RunOptions, Simulator};
@@ -40,11 +43,12 @@ pub const PERIODICITY_ROWS: usize = 4;
 /// Newton settings of the inner fixed-point solve. The tolerance sits two decades above the
 /// integration tolerance's effect on the map (≈ 1e-13 at 1e-11), so FD gradients over z_p
 /// with relative step 1e-5 carry errors near 1e-7.
-fn inner_newton() -> NewtonOptions {
+fn inner_newton(broyden: bool) -> NewtonOptions {
     NewtonOptions {
         tol: 1e-11,
         max_iter: 20,
         final_jacobian: false,
+        broyden,
         ..NewtonOptions::default()
     }
 }
@@ -119,8 +123,17 @@ impl<'a> NestedDesign<'a> {
         let sim = Simulator::new(&inner.dy, &ctrl, Self::map_opts(inner));
         let map = |s: &[f64]| sim.return_map(s);
         let fp = match jac {
-            Some(j) => fixed_point_seeded(&map, guess, j, &inner_newton()),
-            None => fixed_point_parallel(&map, guess, &inner_newton()),
+            Some(j) => fixed_point_seeded(
+                &map,
+                guess,
+                j,
+                &inner_newton(inner.settings.implicit_gradients),
+            ),
+            None => fixed_point_parallel(
+                &map,
+                guess,
+                &inner_newton(inner.settings.implicit_gradients),
+            ),
         }
         .map_err(|e| NotEvaluable(format!("no fixed point: {e}")))?;
         Ok([fp.x[0], fp.x[1], fp.x[2], fp.x[3]])
@@ -135,7 +148,7 @@ impl<'a> NestedDesign<'a> {
         let ctrl = Controller::Coordination(c);
         let sim = Simulator::new(&inner.dy, &ctrl, Self::map_opts(inner));
         let map = |s: &[f64]| sim.return_map(s);
-        crate::poincare::jacobian_parallel(&map, x, &inner_newton())
+        crate::poincare::jacobian_parallel(&map, x, &inner_newton(false))
             .map_err(|e| NotEvaluable(format!("Jacobian at the fixed point: {e}")))
     }
 
@@ -217,6 +230,9 @@ impl Problem for NestedDesign<'_> {
         _at: &Evaluation,
         settings: &SqpSettings,
     ) -> Option<(Gradients, usize)> {
+        if !self.inner.settings.implicit_gradients {
+            return None;
+        }
         let x = {
             let a = self.anchor.read().unwrap_or_else(|e| e.into_inner());
             (a.zp == zp).then_some(a.x)?
@@ -301,6 +317,7 @@ mod tests {
             },
         );
         design.stability = true;
+        design.settings.implicit_gradients = true;
         let z = encode(&g.coordination, &g.fixed_point);
         let nested = NestedDesign::new(&design, &z).expect("the library gait has a fixed point");
         let zp = patterns_of(&z);
