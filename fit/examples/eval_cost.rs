@@ -7,29 +7,17 @@
 //! `cargo run --release -p gaitlab-fit --example eval_cost`
 use gaitlab_fit::biped::{RunOptions, Simulator};
 use gaitlab_fit::control::Controller;
-use gaitlab_fit::gait::Gait;
-use gaitlab_fit::gait::design::{DesignSettings, GaitDesign, decode, encode};
+use gaitlab_fit::gait::design::decode;
 use gaitlab_fit::poincare::{NewtonOptions, fixed_point_seeded, jacobian_parallel, spectrum};
-use gaitlab_fit::subject::model_fit::{LIBRARY, ModelFitSettings};
+use gaitlab_fit::subject::model_fit::{ModelFitSettings, library_design};
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::Instant;
 
 const REPEATS: usize = 40;
 
 fn main() {
-    let (name, text) = LIBRARY[2];
-    let g = Gait::from_json(text, name).expect("the library gaits are valid");
+    let (mut p, z) = library_design(2);
     let fit = ModelFitSettings::default();
-    let mut p = GaitDesign::new(
-        g.model,
-        g.coordination.gains,
-        DesignSettings {
-            speed_m_s: g.metrics.speed_m_s,
-            step_length_m: None,
-            ..fit.design
-        },
-    );
-    let z = encode(&g.coordination, &g.fixed_point);
     for (stability, cap) in [(false, None), (true, fit.design.phase1_stability_cap)] {
         p.stability = stability;
         p.settings.phase1_stability_cap = cap;

@@ -295,30 +295,17 @@ impl Problem for NestedDesign<'_> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::gait::Gait;
-    use crate::gait::design::{DesignSettings, encode, sqp_settings};
-    use crate::subject::model_fit::{LIBRARY, ModelFitSettings};
+    use crate::gait::design::sqp_settings;
+    use crate::subject::model_fit::library_design;
 
     #[test]
     fn implicit_gradients_match_differences_through_the_fixed_point() {
         // The 1.10 m/s library gait under the fit's design settings, NEC2 on: the reduced
         // gradients of the implicit function theorem against central differences of the
         // reduced problem itself (each side a Newton solve of the shifted fixed point).
-        let (name, text) = LIBRARY[2];
-        let g = Gait::from_json(text, name).expect("the library gaits are valid");
-        let fit = ModelFitSettings::default();
-        let mut design = GaitDesign::new(
-            g.model,
-            g.coordination.gains,
-            DesignSettings {
-                speed_m_s: g.metrics.speed_m_s,
-                step_length_m: None,
-                ..fit.design
-            },
-        );
+        let (mut design, z) = library_design(2);
         design.stability = true;
         design.settings.implicit_gradients = true;
-        let z = encode(&g.coordination, &g.fixed_point);
         let nested = NestedDesign::new(&design, &z).expect("the library gait has a fixed point");
         let zp = patterns_of(&z);
         let at = nested.eval(&zp).expect("evaluable");

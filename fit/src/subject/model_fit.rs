@@ -45,6 +45,24 @@ pub const LIBRARY: [(&str, &str); 3] = [
     ),
 ];
 
+/// The design problem of library gait `k` under the fit's design settings
+/// ([`ModelFitSettings::default`]), at the gait's own speed with its step length free, and the
+/// gait's design vector: the fit's evaluations as the probes and tests measure them.
+pub fn library_design(k: usize) -> (GaitDesign, Vec<f64>) {
+    let (name, text) = LIBRARY[k];
+    let g = Gait::from_json(text, name).expect("the library gaits are valid");
+    let design = GaitDesign::new(
+        g.model,
+        g.coordination.gains,
+        DesignSettings {
+            speed_m_s: g.metrics.speed_m_s,
+            step_length_m: None,
+            ..ModelFitSettings::default().design
+        },
+    );
+    (design, encode(&g.coordination, &g.fixed_point))
+}
+
 /// What the fitted gait must walk: the subject's Baseline.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct FitTargets {
