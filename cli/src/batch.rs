@@ -28,6 +28,8 @@ use serde::Serialize;
 use sha2::{Digest, Sha256};
 use std::collections::{BTreeMap, BTreeSet, HashMap};
 use std::path::{Path, PathBuf};
+use std::sync::Mutex;
+use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::Instant;
 
 /// The stages that exist, in the order they run: the report comes last so it can show the
@@ -175,6 +177,17 @@ impl SessionOutcome {
 }
 
 /// Runs the requested stages over every session folder; returns the outcomes in folder order.
+///
+/// Sessions run [`rayon::current_num_threads`] at a time (`--jobs`), each on a worker thread
+/// of its own with a rayon pool of its own of as many threads, which its parallel work (the
+/// trials, the fit's finite differences) runs in. Why not one shared pool with the sessions as
+/// its tasks: a session's thread waiting on its fit's finite differences steals work, and the
+/// work it steals can be a whole other session, which it must finish before its own fit can go
+/// on — which session waited on which varied from run to run (217 s and 327 s for sample_data
+/// with fitting, the same build; docs/PERFORMANCE.md). With pools of their own the operating
+/// system shares the cores between the sessions' threads, and a session in a sequential phase
+/// (a line search) leaves its core to the other's parallel one. Results do not depend on it:
+/// every session's work is deterministic.
 pub fn run_sessions(folders: &[PathBuf], out: &Path, opts: &BatchOptions) -> Vec<SessionOutcome> {
     let loaded: Vec<(PathBuf, Result<Session, SessionError>)> = folders
         .par_iter()
@@ -189,37 +202,75 @@ pub fn run_sessions(folders: &[PathBuf], out: &Path, opts: &BatchOptions) -> Vec
         }
     }
     let total = loaded.len();
-    loaded
-        .into_par_iter()
-        .enumerate()
-        .map(|(i, (folder, session))| {
-            let t0 = Instant::now();
-            let mut tracker = Tracker::new(&opts.feedback, i + 1, total, &folder);
-            let outcome = match session {
-                Err(e) => SessionOutcome::failed(&folder, e.problems.iter().map(ToString::to_string).collect(), t0),
-                Ok(s) => {
-                    let others: Vec<String> = by_id[s.id()].iter().filter(|f| **f != folder).map(|f| f.display().to_string()).collect();
-                    if others.is_empty() {
-                        process_session(&s, out, opts, &mut tracker, t0)
-                    } else {
-                        let mut o = SessionOutcome::failed(
-                            &folder,
-                            vec![format!(
-                                "subject.id \"{}\" is also the id of {}; each session needs its own id (its outputs go to {}/{})",
-                                s.id(),
-                                others.join(", "),
-                                out.display(),
-                                s.id()
-                            )],
-                            t0,
-                        );
-                        o.id = Some(s.id().to_string());
-                        o
-                    }
+    let run_one = |i: usize| -> SessionOutcome {
+        let (folder, session) = &loaded[i];
+        let t0 = Instant::now();
+        let mut tracker = Tracker::new(&opts.feedback, i + 1, total, folder);
+        let outcome = match session {
+            Err(e) => SessionOutcome::failed(
+                folder,
+                e.problems.iter().map(ToString::to_string).collect(),
+                t0,
+            ),
+            Ok(s) => {
+                let others: Vec<String> = by_id[s.id()]
+                    .iter()
+                    .filter(|f| *f != folder)
+                    .map(|f| f.display().to_string())
+                    .collect();
+                if others.is_empty() {
+                    process_session(s, out, opts, &mut tracker, t0)
+                } else {
+                    let mut o = SessionOutcome::failed(
+                        folder,
+                        vec![format!(
+                            "subject.id \"{}\" is also the id of {}; each session needs its own id (its outputs go to {}/{})",
+                            s.id(),
+                            others.join(", "),
+                            out.display(),
+                            s.id()
+                        )],
+                        t0,
+                    );
+                    o.id = Some(s.id().to_string());
+                    o
                 }
-            };
-            tracker.finish(&outcome);
-            outcome
+            }
+        };
+        tracker.finish(&outcome);
+        outcome
+    };
+    let threads = rayon::current_num_threads();
+    let next = AtomicUsize::new(0);
+    let done: Vec<Mutex<Option<SessionOutcome>>> = (0..total).map(|_| Mutex::new(None)).collect();
+    std::thread::scope(|scope| {
+        for _ in 0..threads.min(total) {
+            scope.spawn(|| {
+                // without a pool of its own (the system refused the threads) a worker runs
+                // its sessions in the surrounding one
+                let pool = rayon::ThreadPoolBuilder::new()
+                    .num_threads(threads)
+                    .build()
+                    .ok();
+                loop {
+                    let i = next.fetch_add(1, Ordering::Relaxed);
+                    if i >= total {
+                        break;
+                    }
+                    let outcome = match &pool {
+                        Some(p) => p.install(|| run_one(i)),
+                        None => run_one(i),
+                    };
+                    *done[i].lock().unwrap_or_else(|e| e.into_inner()) = Some(outcome);
+                }
+            });
+        }
+    });
+    done.into_iter()
+        .map(|slot| {
+            slot.into_inner()
+                .unwrap_or_else(|e| e.into_inner())
+                .expect("every session index is taken by one worker, which stores its outcome")
         })
         .collect()
 }

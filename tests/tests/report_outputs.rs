@@ -459,3 +459,45 @@ fn process_writes_summary_and_tables_but_no_report() {
     }
     assert!(!out.join("index.html").exists());
 }
+
+/// Sessions run `--jobs` at a time, each in a thread pool of its own: every session is
+/// processed once, the summary lists them in folder order, and what it says of each does not
+/// depend on how many ran at once (only the wall-clock seconds differ).
+#[test]
+fn sessions_are_reported_in_folder_order_whatever_the_number_of_jobs() {
+    let out = tempfile::tempdir().unwrap();
+    let run = |jobs: &str| {
+        let o = gaitlab(&[
+            "run",
+            sample_data().to_str().unwrap(),
+            "--stages",
+            "process",
+            "--out",
+            out.path().to_str().unwrap(),
+            "--json",
+            "--force",
+            "--jobs",
+            jobs,
+        ]);
+        assert_eq!(
+            o.status.code(),
+            Some(0),
+            "{}",
+            String::from_utf8_lossy(&o.stderr)
+        );
+        let mut v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+        for s in v["sessions"].as_array_mut().unwrap() {
+            s.as_object_mut().unwrap().remove("seconds");
+        }
+        v["sessions"].clone()
+    };
+    let one = run("1");
+    let ids: Vec<&str> = one
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|s| s["id"].as_str().unwrap())
+        .collect();
+    assert_eq!(ids, ["S01", "S02", "S03", "opensim_subject01"]);
+    assert_eq!(run("3"), one);
+}

@@ -50,10 +50,12 @@ pub fn run(args: &FitArgs) -> Result<Outcome, Failure> {
     let progress = move |r: &gaitlab_fit::optim::sqp::IterationRecord| {
         if !quiet {
             eprintln!(
-                "fit: iteration {:3}  f {:.5}  violation {:.1e}  ({:.0} s)",
+                "fit: iteration {:3}  f {:.5}  violation {:.1e}  step α {:.1e}  evaluations {:5}  ({:.0} s)",
                 r.iteration,
                 r.f,
                 r.violation,
+                r.alpha,
+                r.evaluations,
                 t.elapsed().as_secs_f64()
             );
         }

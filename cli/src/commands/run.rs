@@ -32,8 +32,8 @@ pub struct RunArgs {
     /// (figures, report.html). Default: all four; process,report takes seconds.
     #[arg(long, default_value = "process,fit,export,report")]
     pub stages: String,
-    /// Worker threads for the sessions and all their parallel work, the fits' finite
-    /// differences included (default: one per CPU core).
+    /// Sessions run at once, each with this many threads for its parallel work (the trials,
+    /// the fits' finite differences; default: one per CPU core).
     #[arg(long, value_name = "N")]
     pub jobs: Option<usize>,
     /// Redo every stage even when a session's inputs are unchanged since its outputs were

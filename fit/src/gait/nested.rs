@@ -41,8 +41,9 @@ use std::sync::RwLock;
 pub const PERIODICITY_ROWS: usize = 4;
 
 /// Newton settings of the inner fixed-point solve. The tolerance sits two decades above the
-/// integration tolerance's effect on the map (≈ 1e-13 at 1e-11), so FD gradients over z_p
-/// with relative step 1e-5 carry errors near 1e-7.
+/// integration tolerance's effect on the map (≈ 1e-13 at the design's 1e-11), so FD gradients
+/// over z_p with relative step 1e-5 carry errors near 1e-7. At the subject fit's 1e-10 the
+/// gradients stay within 1.7e-3 (relative) of those at 1e-12 (`--example tol_probe`).
 fn inner_newton(broyden: bool) -> NewtonOptions {
     NewtonOptions {
         tol: 1e-11,
@@ -306,6 +307,9 @@ mod tests {
         let (mut design, z) = library_design(2);
         design.stability = true;
         design.settings.implicit_gradients = true;
+        // the design's tolerance: at a step of 1e-6 both sides carry the map's noise, and at
+        // the subject fit's 1e-10 that alone puts them 8e-3 apart
+        design.settings.tolerance = 1e-11;
         let nested = NestedDesign::new(&design, &z).expect("the library gait has a fixed point");
         let zp = patterns_of(&z);
         let at = nested.eval(&zp).expect("evaluable");

@@ -170,6 +170,12 @@ impl Default for ModelFitSettings {
                 // stage ends, the final stage's stability bound stalled (measured on a model
                 // session: the gradient of ρ not evaluable on either side at ρ 1.5)
                 phase1_stability_cap: Some(PHASE1_STABILITY_CAP),
+                // 1.5× cheaper evaluations than the design's 1e-11, and the gradients move by
+                // 1.7e-3 (relative, worst row) from those at 1e-12, against the 10 % the
+                // finite differences through shifted fixed points are off by anyway; the
+                // fitted gait is polished at the report's tolerance (`--example tol_probe`,
+                // docs/PERFORMANCE.md)
+                tolerance: 1e-10,
                 ..DesignSettings::default()
             },
             joint_weight: 1e-3,
