@@ -2,7 +2,7 @@
 # How docs/results/stable_compliant_096_gait.json and stable_compliant_0865_gait.json were
 # found (docs/RESULTS.md, "A stable gait with a compliant touchdown"). Development probes of
 # gaitlab-fit (fit/examples/), run in order; each stage starts from the last one's design
-# vector. Takes 11 min on 2 cores (docs/PERFORMANCE.md).
+# vector. Takes 19 min on 2 cores (docs/PERFORMANCE.md).
 #
 #   1. the D-SLIP walker's fixed point (k 20 kN/m, α0 71°, 800 J) as a biped with a compliant
 #      touchdown and light legs, continued to Table 1's leg masses (slip_homotopy);
@@ -11,9 +11,13 @@
 #   3. with ρ ≤ 0.98 (gains ε 0.07, Kd 1), the torque bound lowered from 220 to 100 N m;
 #   4. the speed target lowered to Table 2's 0.865 m/s without the stability bound (with it,
 #      not even a 0.0045 m/s step is taken: the line search stalls), then ρ ≤ 1 and ρ ≤ 0.98
-#      imposed again.
-# The gaits: $OUT/3_torque_100.gait.json (docs/results/stable_compliant_096_gait.json) and
-# $OUT/5_stable_0.02.gait.json (docs/results/stable_compliant_0865_gait.json), provenance
+#      imposed again;
+#   5. (added 2026-12-13) from the 0.865 m/s gait's gait.json, with ρ ≤ 0.98 and a
+#      second vertical-GRF hump of ≥ 0.1 BW on each side (min_second_hump_bw), the least
+#      peak knee flexion (min_knee_deg) raised 40 → 40 → 44 → 48°; 8 min more.
+# The gaits: $OUT/3_torque_100.gait.json (docs/results/stable_compliant_096_gait.json),
+# $OUT/5_stable_0.02.gait.json (docs/results/stable_compliant_0865_gait.json) and
+# $OUT/6_knee_48.gait.json (docs/results/stable_compliant_0865_knee_gait.json), provenance
 # added by hand.
 # A stage whose SQP cannot run leaves the previous design vector in place.
 set -euo pipefail
@@ -55,4 +59,9 @@ for v in 0.93 0.90 0.88 0.865; do
 done
 for m in 0.0 0.02; do
   stage "5_stable_$m" "speed_m_s = 0.865\nmax_torque_nm = 100.0\ncompliant_impulse_margin = 0.001\nstability_measure = \"spectral_radius\"\nstability_margin = $m\n" EIG=1 STAB=1 ITER=60
+done
+# stage 6 starts from the recorded gait (3) itself, as it was run
+from=docs/results/stable_compliant_0865_gait.json
+for k in 40 40b 44 48; do
+  stage "6_knee_$k" "speed_m_s = 0.865\nmax_torque_nm = 100.0\ncompliant_impulse_margin = 0.001\nstability_measure = \"spectral_radius\"\nstability_margin = 0.02\nmin_knee_deg = ${k%b}.0\nmin_second_hump_bw = 0.1\n" EIG=1 STAB=1 ITER=60
 done

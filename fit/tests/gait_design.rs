@@ -272,14 +272,15 @@ fn the_recorded_stable_gait_is_periodic_physical_and_stable() {
 #[test]
 fn the_recorded_compliant_gaits_are_periodic_physical_and_stable() {
     use gaitlab_fit::biped::TouchdownModel;
-    // file, speed m/s, step m, cadence steps/min, stance %
-    for (file, speed, step, cadence, stance) in [
+    // file, speed m/s, step m, cadence steps/min, stance %, peak knee flexion deg
+    for (file, speed, step, cadence, stance, knee) in [
         (
             "stable_compliant_096_gait.json",
             0.9595,
             0.5168,
             111.40,
             61.87,
+            39.75,
         ),
         (
             "stable_compliant_0865_gait.json",
@@ -287,6 +288,16 @@ fn the_recorded_compliant_gaits_are_periodic_physical_and_stable() {
             0.4598,
             112.88,
             63.79,
+            33.52,
+        ),
+        // with Table 2's knee within 25 % (≥ 46.7°) and the double hump kept
+        (
+            "stable_compliant_0865_knee_gait.json",
+            0.8650,
+            0.4716,
+            110.05,
+            63.05,
+            53.62,
         ),
     ] {
         let (g, again) = reevaluated(&format!("../docs/results/{file}"));
@@ -310,6 +321,7 @@ fn the_recorded_compliant_gaits_are_periodic_physical_and_stable() {
         near("step", m.step_length_m, step, 5e-4);
         near("cadence", m.cadence_steps_min, cadence, 0.05);
         near("stance", m.stance_pct, stance, 0.05);
+        near("knee", m.peak_knee_deg, knee, 0.05);
         assert!(m.peak_torque.max() <= 100.0, "{file}: {:?}", m.peak_torque);
         assert_eq!(
             (
@@ -384,4 +396,53 @@ fn the_round_trip_generator_is_a_stable_gait_of_a_winter_scaled_subject() {
         ),
         (2, 2)
     );
+}
+
+/// The design's second-hump rows (`min_second_hump_bw`) say what the reported hump count says:
+/// on the compliant gait (3) of docs/RESULTS.md (two humps a side) both rows are positive at
+/// 0.1 BW, on the rigid stable gait (one hump a side) neither is (no second hump of the
+/// reports' 0.1 BW prominence).
+#[test]
+fn the_second_hump_rows_agree_with_the_reported_hump_count() {
+    for (file, humps) in [
+        ("stable_compliant_0865_gait.json", 2),
+        ("stable_0633_gait.json", 1),
+    ] {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("../docs/results")
+            .join(file);
+        let g = gaitlab_fit::gait::Gait::load(&path).unwrap();
+        assert_eq!(
+            (
+                g.metrics.vertical_grf_peaks_assisted,
+                g.metrics.vertical_grf_peaks_unassisted
+            ),
+            (humps, humps),
+            "{file}"
+        );
+        let settings = DesignSettings {
+            speed_m_s: g.metrics.speed_m_s,
+            step_length_m: None,
+            min_second_hump_bw: Some(0.1),
+            ..DesignSettings::default()
+        };
+        let (_, ineq_names) = constraint_names(&settings);
+        let p = GaitDesign::new(g.model, g.coordination.gains, settings);
+        let v = p
+            .point(&encode(&g.coordination, &g.fixed_point))
+            .unwrap()
+            .value;
+        let n = ineq_names.len();
+        assert_eq!(
+            &ineq_names[n - 2..],
+            ["second GRF hump assisted", "second GRF hump unassisted"]
+        );
+        for row in &v.ineq[n - 2..] {
+            if humps == 2 {
+                assert!(*row > 0.0, "{file}: {:?}", &v.ineq[n - 2..]);
+            } else {
+                assert!(*row <= 0.0, "{file}: {:?}", &v.ineq[n - 2..]);
+            }
+        }
+    }
 }

@@ -144,6 +144,13 @@ pub struct DesignSettings {
     /// on the compliant gait of docs/RESULTS.md against Table 2's 62.2°); a nominal gait for
     /// gait training asks for a human swing, and stiff-knee gait is what such training treats.
     pub min_knee_deg: Option<f64>,
+    /// Least prominence [BW] of the second hump of each leg's vertical GRF over its stance
+    /// (`metrics::second_prominence`: the lower hump above the valley between the two);
+    /// `None`: no requirement. The reports count a hump from 0.1 BW (`vertical_grf_peaks`).
+    /// Why: asked for more knee flexion, the designs found gave up the unassisted second hump
+    /// (docs/RESULTS.md). It has no gradient where there is no second hump, so it can keep a
+    /// double hump a start has, not create one.
+    pub min_second_hump_bw: Option<f64>,
     /// Largest difference between the assisted and the unassisted step [m] (Table 2 has
     /// one step length; without this the optimiser trades one long step for one short).
     pub max_step_asymmetry_m: f64,
@@ -201,6 +208,7 @@ impl Default for DesignSettings {
             max_torque_nm: 100.0,
             max_knee_deg: 75.0,
             min_knee_deg: None,
+            min_second_hump_bw: None,
             max_hip_deg: 40.0,
             max_step_asymmetry_m: 0.05,
             tolerance: 1e-11,
@@ -313,6 +321,9 @@ pub fn constraint_names(s: &DesignSettings) -> (Vec<&'static str>, Vec<&'static 
     ];
     if s.min_knee_deg.is_some() {
         ineq.push("least peak knee flexion");
+    }
+    if s.min_second_hump_bw.is_some() {
+        ineq.extend(["second GRF hump assisted", "second GRF hump unassisted"]);
     }
     (eq, ineq)
 }
@@ -636,6 +647,12 @@ impl GaitDesign {
             // row bounds the true peak from below
             let lower = peak_knee_deg - (cyc.len() as f64).ln() / ANGLE_KS_PER_DEG;
             ineq.push((lower - k) / 10.0);
+        }
+        if let Some(h) = s.min_second_hump_bw {
+            for assisted in [true, false] {
+                let fy: Vec<f64> = stance(assisted, true).map(|(_, fy)| fy / bw).collect();
+                ineq.push(super::metrics::second_prominence(&fy) - h);
+            }
         }
         let f = match &self.tracking {
             None => COST_SCALE * cycle_cost(&r),

@@ -136,12 +136,12 @@ pub fn cycle_metrics(samples: &[Sample], steps: &[StepRecord]) -> Option<GaitMet
     Some(m)
 }
 
-/// Number of local maxima whose prominence (height above the higher of the two minima that
-/// separate it from higher ground on either side, as SciPy's `peak_prominences`) is at least
-/// `min_prominence`.
-pub fn prominent_peaks(y: &[f64], min_prominence: f64) -> usize {
+/// The prominence of every local maximum of `y`, in order: its height above the higher of the
+/// two minima that separate it from higher ground on either side, as SciPy's
+/// `peak_prominences`.
+pub fn peak_prominences(y: &[f64]) -> Vec<f64> {
     let n = y.len();
-    let mut count = 0;
+    let mut out = Vec::new();
     for i in 1..n.saturating_sub(1) {
         if !(y[i] > y[i - 1] && y[i] >= y[i + 1]) {
             continue;
@@ -160,16 +160,54 @@ pub fn prominent_peaks(y: &[f64], min_prominence: f64) -> usize {
             }
             right_min = right_min.min(v);
         }
-        if y[i] - left_min.max(right_min) >= min_prominence {
-            count += 1;
-        }
+        out.push(y[i] - left_min.max(right_min));
     }
-    count
+    out
+}
+
+/// Number of local maxima whose prominence ([`peak_prominences`]) is at least
+/// `min_prominence`.
+pub fn prominent_peaks(y: &[f64], min_prominence: f64) -> usize {
+    peak_prominences(y)
+        .into_iter()
+        .filter(|p| *p >= min_prominence)
+        .count()
+}
+
+/// The second-largest prominence of `y` (0 with fewer than two maxima): for a double-hump
+/// vertical GRF, how far the lower hump stands above the valley between the humps.
+pub fn second_prominence(y: &[f64]) -> f64 {
+    let mut p = peak_prominences(y);
+    p.sort_by(|a, b| b.total_cmp(a));
+    p.get(1).copied().unwrap_or(0.0)
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_second_prominence_is_the_lower_hump_above_the_valley() {
+        // humps of 1.2 and 1.0 BW (at s = 0.25, 0.75) over a 0.7 BW sine: the valley between
+        // the humps is lowest at s = 0.6775, 0.594 BW (Python on the same samples), so the lower
+        // hump stands 0.406 BW above it
+        let y: Vec<f64> = (0..=400)
+            .map(|k| {
+                let s = k as f64 / 400.0;
+                let bump = |c: f64, h: f64| h * (-((s - c) / 0.1).powi(2)).exp();
+                (bump(0.25, 1.2) + bump(0.75, 1.0)).max(0.7 * (std::f64::consts::PI * s).sin())
+            })
+            .collect();
+        let valley = y[100..=300].iter().copied().fold(f64::INFINITY, f64::min);
+        let lower_hump = y[200..].iter().copied().fold(f64::NEG_INFINITY, f64::max);
+        assert!((second_prominence(&y) - (lower_hump - valley)).abs() < 1e-12);
+        assert!((lower_hump - 1.0).abs() < 1e-9 && (valley - 0.593_957).abs() < 1e-6);
+        // one hump: no second prominence
+        let single: Vec<f64> = (0..=200)
+            .map(|k| (std::f64::consts::PI * k as f64 / 200.0).sin())
+            .collect();
+        assert_eq!(second_prominence(&single), 0.0);
+    }
 
     #[test]
     fn prominence_counts_a_double_hump_and_ignores_ripple() {
