@@ -2,7 +2,7 @@
 # How docs/results/stable_compliant_096_gait.json and stable_compliant_0865_gait.json were
 # found (docs/RESULTS.md, "A stable gait with a compliant touchdown"). Development probes of
 # gaitlab-fit (fit/examples/), run in order; each stage starts from the last one's design
-# vector. Takes 19 min on 2 cores (docs/PERFORMANCE.md).
+# vector. Takes 15–19 min on 2 cores (docs/PERFORMANCE.md).
 #
 #   1. the D-SLIP walker's fixed point (k 20 kN/m, α0 71°, 800 J) as a biped with a compliant
 #      touchdown and light legs, continued to Table 1's leg masses (slip_homotopy);
@@ -14,7 +14,7 @@
 #      imposed again;
 #   5. (added 2026-12-13) from the 0.865 m/s gait's gait.json, with ρ ≤ 0.98 and a
 #      second vertical-GRF hump of ≥ 0.1 BW on each side (min_second_hump_bw), the least
-#      peak knee flexion (min_knee_deg) raised 40 → 40 → 44 → 48°; 8 min more.
+#      peak knee flexion (min_knee_deg) raised 40 → 40 → 44 → 48°; 4–8 min more.
 # The gaits: $OUT/3_torque_100.gait.json (docs/results/stable_compliant_096_gait.json),
 # $OUT/5_stable_0.02.gait.json (docs/results/stable_compliant_0865_gait.json) and
 # $OUT/6_knee_48.gait.json (docs/results/stable_compliant_0865_knee_gait.json), provenance
