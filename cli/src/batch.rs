@@ -28,7 +28,6 @@ use serde::Serialize;
 use sha2::{Digest, Sha256};
 use std::collections::{BTreeMap, BTreeSet, HashMap};
 use std::path::{Path, PathBuf};
-use std::sync::Mutex;
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::Instant;
 
@@ -242,37 +241,41 @@ pub fn run_sessions(folders: &[PathBuf], out: &Path, opts: &BatchOptions) -> Vec
     };
     let threads = rayon::current_num_threads();
     let next = AtomicUsize::new(0);
-    let done: Vec<Mutex<Option<SessionOutcome>>> = (0..total).map(|_| Mutex::new(None)).collect();
-    std::thread::scope(|scope| {
-        for _ in 0..threads.min(total) {
-            scope.spawn(|| {
-                // without a pool of its own (the system refused the threads) a worker runs
-                // its sessions in the surrounding one
-                let pool = rayon::ThreadPoolBuilder::new()
-                    .num_threads(threads)
-                    .build()
-                    .ok();
-                loop {
-                    let i = next.fetch_add(1, Ordering::Relaxed);
-                    if i >= total {
-                        break;
+    let mut outcomes: Vec<(usize, SessionOutcome)> = std::thread::scope(|scope| {
+        let workers: Vec<_> = (0..threads.min(total))
+            .map(|_| {
+                scope.spawn(|| {
+                    // without a pool of its own (the system refused the threads) a worker
+                    // runs its sessions in the surrounding one
+                    let pool = rayon::ThreadPoolBuilder::new()
+                        .num_threads(threads)
+                        .build()
+                        .ok();
+                    let mut mine = Vec::new();
+                    loop {
+                        let i = next.fetch_add(1, Ordering::Relaxed);
+                        if i >= total {
+                            break mine;
+                        }
+                        let outcome = match &pool {
+                            Some(p) => p.install(|| run_one(i)),
+                            None => run_one(i),
+                        };
+                        mine.push((i, outcome));
                     }
-                    let outcome = match &pool {
-                        Some(p) => p.install(|| run_one(i)),
-                        None => run_one(i),
-                    };
-                    *done[i].lock().unwrap_or_else(|e| e.into_inner()) = Some(outcome);
-                }
-            });
-        }
+                })
+            })
+            .collect();
+        workers
+            .into_iter()
+            .flat_map(|w| {
+                w.join()
+                    .unwrap_or_else(|panic| std::panic::resume_unwind(panic))
+            })
+            .collect()
     });
-    done.into_iter()
-        .map(|slot| {
-            slot.into_inner()
-                .unwrap_or_else(|e| e.into_inner())
-                .expect("every session index is taken by one worker, which stores its outcome")
-        })
-        .collect()
+    outcomes.sort_by_key(|(i, _)| *i);
+    outcomes.into_iter().map(|(_, o)| o).collect()
 }
 
 /// The analyses of a session's trials, in session.toml order.

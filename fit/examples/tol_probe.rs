@@ -2,7 +2,7 @@
 //! library gait under the fit's settings, NEC2 on: time per design point and per gradient, and
 //! the gradient's distance from the one at tolerance 1e-12.
 use gaitlab_fit::gait::design::sqp_settings;
-use gaitlab_fit::gait::nested::NestedDesign;
+use gaitlab_fit::gait::nested::{NestedDesign, patterns_of};
 use gaitlab_fit::optim::sqp::{Problem, fd_gradients};
 use gaitlab_fit::subject::model_fit::library_design;
 use std::time::Instant;
@@ -15,7 +15,7 @@ fn main() {
         design.stability = true;
         design.settings.tolerance = tol;
         let nested = NestedDesign::new(&design, &z).expect("fixed point");
-        let zp: Vec<f64> = z[z.len() - nested.dim()..].to_vec();
+        let zp = patterns_of(&z);
         let t = Instant::now();
         let at = nested.eval(&zp).expect("evaluable");
         for _ in 0..9 {
@@ -27,10 +27,7 @@ fn main() {
         let t = Instant::now();
         let (g, evals) = fd_gradients(&nested, &zp, &at, &settings, &lo, &hi, 0).expect("fd");
         let grad_s = t.elapsed().as_secs_f64();
-        let rows: Vec<Vec<f64>> = std::iter::once(g.f.clone())
-            .chain(g.eq.iter().cloned())
-            .chain(g.ineq.iter().cloned())
-            .collect();
+        let rows: Vec<Vec<f64>> = g.rows().cloned().collect();
         let worst = reference.as_ref().map(|r| {
             let mut w: (f64, usize) = (0.0, 0);
             for (k, (a, b)) in rows.iter().zip(r).enumerate() {

@@ -214,11 +214,16 @@ fn the_reduced_problem_evaluates_at_a_true_fixed_point_whatever_its_anchor() {
 
 /// A recorded gait (`file` relative to the fit crate) and the same gait evaluated again from
 /// its file (fixed point, spectrum and metrics recomputed with its own run options).
-fn reevaluated(file: &str) -> (gaitlab_fit::gait::Gait, gaitlab_fit::gait::Gait) {
-    use gaitlab_fit::gait::{Gait, evaluate_frozen};
-    use gaitlab_fit::poincare::NewtonOptions;
+/// A gait file, its path relative to this crate.
+fn load(file: &str) -> gaitlab_fit::gait::Gait {
     let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(file);
-    let g = Gait::load(&path).unwrap();
+    gaitlab_fit::gait::Gait::load(&path).unwrap()
+}
+
+fn reevaluated(file: &str) -> (gaitlab_fit::gait::Gait, gaitlab_fit::gait::Gait) {
+    use gaitlab_fit::gait::evaluate_frozen;
+    use gaitlab_fit::poincare::NewtonOptions;
+    let g = load(file);
     let again = evaluate_frozen(
         g.model,
         g.coordination.clone(),
@@ -343,10 +348,7 @@ fn the_recorded_compliant_gaits_are_periodic_physical_and_stable() {
 fn the_touchdown_phase_places_the_landing_on_the_pattern() {
     use gaitlab_fit::biped::{Dynamics, RunOptions, Simulator};
     use gaitlab_fit::control::bezier::Bezier;
-    use gaitlab_fit::gait::Gait;
-    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../docs/results/stable_0633_gait.json");
-    let g = Gait::load(&path).unwrap();
+    let g = load("../docs/results/stable_0633_gait.json");
     let dy = Dynamics::new(g.model);
     let opts = RunOptions {
         steps: 2,
@@ -408,10 +410,7 @@ fn the_second_hump_rows_agree_with_the_reported_hump_count() {
         ("stable_compliant_0865_gait.json", 2),
         ("stable_0633_gait.json", 1),
     ] {
-        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
-            .join("../docs/results")
-            .join(file);
-        let g = gaitlab_fit::gait::Gait::load(&path).unwrap();
+        let g = load(&format!("../docs/results/{file}"));
         assert_eq!(
             (
                 g.metrics.vertical_grf_peaks_assisted,

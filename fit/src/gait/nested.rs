@@ -123,18 +123,10 @@ impl<'a> NestedDesign<'a> {
         let ctrl = Controller::Coordination(c);
         let sim = Simulator::new(&inner.dy, &ctrl, Self::map_opts(inner));
         let map = |s: &[f64]| sim.return_map(s);
+        let newton = inner_newton(inner.settings.implicit_gradients);
         let fp = match jac {
-            Some(j) => fixed_point_seeded(
-                &map,
-                guess,
-                j,
-                &inner_newton(inner.settings.implicit_gradients),
-            ),
-            None => fixed_point_parallel(
-                &map,
-                guess,
-                &inner_newton(inner.settings.implicit_gradients),
-            ),
+            Some(j) => fixed_point_seeded(&map, guess, j, &newton),
+            None => fixed_point_parallel(&map, guess, &newton),
         }
         .map_err(|e| NotEvaluable(format!("no fixed point: {e}")))?;
         Ok([fp.x[0], fp.x[1], fp.x[2], fp.x[3]])
@@ -328,11 +320,8 @@ mod tests {
         };
         let (through, _) = fd_gradients(&nested, &zp, &at, &settings, &lo, &hi, 0)
             .expect("the differences evaluate");
-        let rows = std::iter::once((&implicit.f, &through.f))
-            .chain(implicit.eq.iter().zip(&through.eq))
-            .chain(implicit.ineq.iter().zip(&through.ineq));
         let mut worst: f64 = 0.0;
-        for (a, b) in rows {
+        for (a, b) in implicit.rows().zip(through.rows()) {
             for (x, y) in a.iter().zip(b) {
                 worst = worst.max((x - y).abs() / y.abs().max(1.0));
             }

@@ -48,6 +48,13 @@ pub struct Gradients {
     pub ineq: Vec<Vec<f64>>,
 }
 
+impl Gradients {
+    /// ∇f, then the equality rows, then the inequality rows.
+    pub fn rows(&self) -> impl Iterator<Item = &Vec<f64>> {
+        std::iter::once(&self.f).chain(&self.eq).chain(&self.ineq)
+    }
+}
+
 /// A point where the problem's functions cannot be evaluated (a simulation that fell, say).
 /// The line search backs off from it; a finite-difference step switches side.
 #[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
