@@ -15,10 +15,16 @@
 #   5. (added 2026-12-13) from the 0.865 m/s gait's gait.json, with ρ ≤ 0.98 and a
 #      second vertical-GRF hump of ≥ 0.1 BW on each side (min_second_hump_bw), the least
 #      peak knee flexion (min_knee_deg) raised 40 → 40 → 44 → 48°; 4–8 min more.
+#   7. (added 2026-12-13, later) from gait (4)'s gait.json, a wider stability margin: ρ ≤ 0.9 (ρ
+#      itself; the line search stalls where −0.900 and +0.900 share the largest modulus), then
+#      the smooth bound (Σ|λ|¹⁶)^{1/16} ≤ 0.9 and ≤ 0.8 (stability_measure = "smooth_radius"),
+#      then a firmer unassisted touchdown (min_touchdown_speed_m_s 0.05 → 0.15); 7 min more.
+#      ONLY=7 runs this stage alone.
 # The gaits: $OUT/3_torque_100.gait.json (docs/results/stable_compliant_096_gait.json),
 # $OUT/5_stable_0.02.gait.json (docs/results/stable_compliant_0865_gait.json) and
-# $OUT/6_knee_48.gait.json (docs/results/stable_compliant_0865_knee_gait.json), provenance
-# added by hand.
+# $OUT/6_knee_48.gait.json (docs/results/stable_compliant_0865_knee_gait.json) and
+# $OUT/7_touchdown_0.15.gait.json (docs/results/stable_compliant_0865_margin_gait.json),
+# provenance added by hand.
 # A stage whose SQP cannot run leaves the previous design vector in place.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
@@ -30,7 +36,7 @@ bin=target/release/examples
 # Stage 1 made docs/results/compliant_start_096.json (gains then set to ε 0.07, Kd 1); it is
 # re-run here for its log, but the chain starts from the committed file: the SQP's path is
 # sensitive to the last digits of its start, and a regenerated start ends elsewhere.
-DTHF=-0.02 ALPHA=71 E=800 KNEE=1.5,0.5,0 TARGET=0.9595 N=50 MU0=0.02 \
+[[ -n ${ONLY:-} ]] || DTHF=-0.02 ALPHA=71 E=800 KNEE=1.5,0.5,0 TARGET=0.9595 N=50 MU0=0.02 \
   "$bin/slip_homotopy" > "$out/1_homotopy.log"
 from=docs/results/compliant_start_096.json
 
@@ -48,6 +54,7 @@ stage() { # name settings-toml extra-env...
   echo "$name: $(grep -h '^status' "$out/$name.log" || echo 'did not run') $(grep -h '^polished' "$out/$name.log" | cut -c1-30)"
 }
 
+if [[ -z ${ONLY:-} ]]; then
 for c in -0.03 -0.02 -0.01 0.0 0.01; do
   stage "2_clearance_$c" "speed_m_s = 0.9595\nmax_torque_nm = 260.0\nmin_clearance_m = $c\n" ITER=40
 done
@@ -65,3 +72,12 @@ from=docs/results/stable_compliant_0865_gait.json
 for k in 40 40b 44 48; do
   stage "6_knee_$k" "speed_m_s = 0.865\nmax_torque_nm = 100.0\ncompliant_impulse_margin = 0.001\nstability_measure = \"spectral_radius\"\nstability_margin = 0.02\nmin_knee_deg = ${k%b}.0\nmin_second_hump_bw = 0.1\n" EIG=1 STAB=1 ITER=60
 done
+fi
+# stage 7 starts from the recorded gait (4)
+from=docs/results/stable_compliant_0865_knee_gait.json
+g4="speed_m_s = 0.865\nmax_torque_nm = 100.0\ncompliant_impulse_margin = 0.001\nmin_knee_deg = 48.0\nmin_second_hump_bw = 0.1\n"
+stage "7_radius_0.1" "${g4}stability_measure = \"spectral_radius\"\nstability_margin = 0.1\n" EIG=1 STAB=1 ITER=60
+for m in 0.1 0.2; do
+  stage "7_smooth_$m" "${g4}stability_measure = \"smooth_radius\"\nstability_margin = $m\n" STAB=1 ITER=60
+done
+stage "7_touchdown_0.15" "${g4}stability_measure = \"smooth_radius\"\nstability_margin = 0.2\nmin_touchdown_speed_m_s = 0.15\n" STAB=1 ITER=60

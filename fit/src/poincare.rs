@@ -103,6 +103,28 @@ pub fn spectrum(jac: &DMatrix<f64>) -> (Vec<(f64, f64)>, f64) {
     (list, rho)
 }
 
+/// The power p of [`smooth_radius`]: large enough that the bound is within 9 % of ρ for four
+/// eigenvalues (4^{1/16} = 1.090), small enough that |λ|^p stays far from underflow and the
+/// bound's gradient is not dominated by one eigenvalue alone at a tie.
+pub const SMOOTH_RADIUS_POWER: i32 = 16;
+
+/// (Σ|λᵢ|^p)^{1/p}, p = [`SMOOTH_RADIUS_POWER`]: ρ ≤ this ≤ n^{1/p} ρ, differentiable wherever
+/// the eigenvalues are simple, including where two of them share the largest modulus.
+pub fn smooth_radius(jac: &DMatrix<f64>) -> f64 {
+    let p = SMOOTH_RADIUS_POWER;
+    let ev = jac.complex_eigenvalues();
+    let rho = ev.iter().map(|c| c.norm()).fold(0.0, f64::max);
+    if rho == 0.0 || !rho.is_finite() {
+        return rho;
+    }
+    // scaled by ρ so that |λ/ρ|^p ∈ [0, 1] whatever ρ is
+    rho * ev
+        .iter()
+        .map(|c| (c.norm() / rho).powi(p))
+        .sum::<f64>()
+        .powf(1.0 / p as f64)
+}
+
 /// A return map with its Jacobian (serial or parallel differencing).
 trait MapWithJacobian<E> {
     fn eval(&mut self, x: &[f64]) -> Result<Vec<f64>, E>;
@@ -325,6 +347,33 @@ where
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_smooth_radius_is_the_sixteen_norm_of_the_moduli() {
+        // eigenvalues 0.9, −0.9, 0.3 ± 0.4i (modulus 0.5): by hand
+        // 0.9 · (2 + 2 (0.5/0.9)^16)^(1/16) = 0.939851…
+        let a = DMatrix::from_row_slice(
+            4,
+            4,
+            &[
+                0.9, 0.0, 0.0, 0.0, //
+                0.0, -0.9, 0.0, 0.0, //
+                0.0, 0.0, 0.3, -0.4, //
+                0.0, 0.0, 0.4, 0.3,
+            ],
+        );
+        let want = 0.9 * (2.0 + 2.0 * (0.5f64 / 0.9).powi(16)).powf(1.0 / 16.0);
+        assert!(
+            (smooth_radius(&a) - want).abs() < 1e-12,
+            "{}",
+            smooth_radius(&a)
+        );
+        assert!((want - 0.939851).abs() < 1e-6);
+        // one dominant eigenvalue: the bound is ρ to within the others' share
+        let b = DMatrix::from_diagonal(&nalgebra::DVector::from_vec(vec![0.8, 0.1, 0.0, 0.0]));
+        assert!((smooth_radius(&b) - 0.8).abs() < 1e-12);
+        assert_eq!(smooth_radius(&DMatrix::zeros(4, 4)), 0.0);
+    }
 
     #[test]
     fn newton_finds_fixed_point_of_a_linear_contraction() {

@@ -277,8 +277,9 @@ fn the_recorded_stable_gait_is_periodic_physical_and_stable() {
 #[test]
 fn the_recorded_compliant_gaits_are_periodic_physical_and_stable() {
     use gaitlab_fit::biped::TouchdownModel;
-    // file, speed m/s, step m, cadence steps/min, stance %, peak knee flexion deg
-    for (file, speed, step, cadence, stance, knee) in [
+    // file, speed m/s, step m, cadence steps/min, stance %, peak knee flexion deg, the
+    // stability bound it was designed to (ρ itself, or (Σ|λ|¹⁶)^{1/16} for the last)
+    for (file, speed, step, cadence, stance, knee, rho_bound) in [
         (
             "stable_compliant_096_gait.json",
             0.9595,
@@ -286,6 +287,7 @@ fn the_recorded_compliant_gaits_are_periodic_physical_and_stable() {
             111.40,
             61.87,
             39.75,
+            0.98,
         ),
         (
             "stable_compliant_0865_gait.json",
@@ -294,6 +296,7 @@ fn the_recorded_compliant_gaits_are_periodic_physical_and_stable() {
             112.88,
             63.79,
             33.52,
+            0.98,
         ),
         // with Table 2's knee within 25 % (≥ 46.7°) and the double hump kept
         (
@@ -303,6 +306,17 @@ fn the_recorded_compliant_gaits_are_periodic_physical_and_stable() {
             110.05,
             63.05,
             53.62,
+            0.98,
+        ),
+        // gait (4) with a wider stability margin and a firmer unassisted touchdown
+        (
+            "stable_compliant_0865_margin_gait.json",
+            0.8650,
+            0.4696,
+            110.52,
+            62.60,
+            54.40,
+            0.80,
         ),
     ] {
         let (g, again) = reevaluated(&format!("../docs/results/{file}"));
@@ -314,7 +328,7 @@ fn the_recorded_compliant_gaits_are_periodic_physical_and_stable() {
             again.fixed_point_residual
         );
         assert!(
-            (again.spectral_radius - 0.98).abs() < 1e-4,
+            again.spectral_radius < rho_bound + 1e-4 && again.spectral_radius > rho_bound - 2e-3,
             "{file}: {}",
             again.spectral_radius
         );
@@ -443,5 +457,59 @@ fn the_second_hump_rows_agree_with_the_reported_hump_count() {
                 assert!(*row <= 0.0, "{file}: {:?}", &v.ineq[n - 2..]);
             }
         }
+    }
+}
+
+/// Scenario I along the two axes through the nominal (hip 0 … +50 % at the nominal knee, knee
+/// 0 … +30° at the nominal hip, the default grid's steps): gait (5), gait (4) redesigned with
+/// ρ ≤ 0.8 and a firmer unassisted touchdown, tolerates far larger deviations under the
+/// coordination controller than gait (4) with its ρ 0.98 (docs/RESULTS.md, "A wider stability
+/// margin"). The ranges are those of `gaitlab scenario stabilization` on the default grid.
+#[test]
+fn a_wider_stability_margin_widens_the_coordination_basin() {
+    use gaitlab_fit::scenario::stabilization::{StabilizationSettings, run_stabilization};
+    use gaitlab_fit::scenario::{ControllerKind, GridAxis};
+    let axis = |lo: f64, hi: f64, step: f64| GridAxis { lo, hi, step };
+    let ranges = |file: &str| {
+        let g = load(&format!("../docs/results/{file}"));
+        let along = |hip: GridAxis, knee: GridAxis| {
+            let settings = StabilizationSettings {
+                hip_dev_pct: hip,
+                knee_dev_deg: knee,
+                ..StabilizationSettings::default()
+            };
+            let r = run_stabilization(&g, &settings, &|| {}).unwrap();
+            r.controllers
+                .into_iter()
+                .find(|c| c.controller == ControllerKind::Coordination)
+                .unwrap()
+        };
+        let hip = along(axis(0.0, 50.0, 5.0), axis(0.0, 0.0, 3.0));
+        let knee = along(axis(0.0, 0.0, 5.0), axis(0.0, 30.0, 3.0));
+        let hi = |r: Option<gaitlab_fit::scenario::ValueRange>| r.map_or(f64::NAN, |r| r.hi);
+        (
+            hi(hip.tolerable_hip_range_pct),
+            hi(knee.tolerable_knee_range_deg),
+        )
+    };
+    assert_eq!(ranges("stable_compliant_0865_knee_gait.json"), (5.0, 6.0));
+    assert_eq!(
+        ranges("stable_compliant_0865_margin_gait.json"),
+        (40.0, 27.0)
+    );
+}
+
+/// The design settings' stability measures parse by the names docs/outputs.md gives them.
+#[test]
+fn the_stability_measures_are_read_by_their_documented_names() {
+    use gaitlab_fit::gait::design::StabilityMeasure;
+    for (name, measure) in [
+        ("gelfand", StabilityMeasure::Gelfand),
+        ("spectral_radius", StabilityMeasure::SpectralRadius),
+        ("smooth_radius", StabilityMeasure::SmoothRadius),
+    ] {
+        let s: DesignSettings =
+            toml::from_str(&format!("stability_measure = \"{name}\"\n")).unwrap();
+        assert_eq!(s.stability_measure, measure, "{name}");
     }
 }

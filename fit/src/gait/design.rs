@@ -188,6 +188,12 @@ pub enum StabilityMeasure {
     Gelfand,
     /// max |λᵢ(J)|.
     SpectralRadius,
+    /// (Σ|λᵢ(J)|^p)^{1/p} with p = [`crate::poincare::SMOOTH_RADIUS_POWER`]
+    /// ([`crate::poincare::smooth_radius`]): an upper bound on ρ, at most n^{1/p} ρ (1.09 ρ
+    /// for the four eigenvalues of S_AL). Why: where two eigenvalues of different argument
+    /// share the largest modulus (−0.900 and +0.900 on the ρ ≤ 0.9 compliant gait),
+    /// max |λᵢ| has a kink and the line search stalls at it; the sum is smooth there.
+    SmoothRadius,
 }
 
 impl Default for DesignSettings {
@@ -491,6 +497,7 @@ impl GaitDesign {
                 match s.stability_measure {
                     StabilityMeasure::Gelfand => spectral_bound(&jac),
                     StabilityMeasure::SpectralRadius => crate::poincare::spectrum(&jac).1,
+                    StabilityMeasure::SmoothRadius => crate::poincare::smooth_radius(&jac),
                 }
             }
             None => return Err(NotEvaluable("no swing patterns recorded".into())),
