@@ -104,8 +104,9 @@ pub fn spectrum(jac: &DMatrix<f64>) -> (Vec<(f64, f64)>, f64) {
 }
 
 /// The power p of [`smooth_radius`]: large enough that the bound is within 9 % of ρ for four
-/// eigenvalues (4^{1/16} = 1.090), small enough that |λ|^p stays far from underflow and the
-/// bound's gradient is not dominated by one eigenvalue alone at a tie.
+/// eigenvalues (4^{1/16} = 1.090), small enough that its corner at a tie stays round (as p
+/// grows it tends to max |λᵢ|, and its curvature where two moduli are equal grows like p,
+/// which the SQP's quadratic model then has to follow).
 pub const SMOOTH_RADIUS_POWER: i32 = 16;
 
 /// (Σ|λᵢ|^p)^{1/p}, p = [`SMOOTH_RADIUS_POWER`]: ρ ≤ this ≤ n^{1/p} ρ, differentiable wherever
