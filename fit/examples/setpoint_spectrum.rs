@@ -4,7 +4,9 @@
 //! finite-difference Jacobian there at several difference steps (the held torques and the set
 //! point's index along the path make the map piecewise smooth at small scales, so the
 //! spectrum is trusted only where the steps agree).
-//! `cargo run --release -p gaitlab-fit --example setpoint_spectrum -- GAIT.json [RATE_HZ…]`
+//! `cargo run --release -p gaitlab-fit --example setpoint_spectrum -- GAIT.json [RATE_HZ…]`;
+//! env EPS, KD replace the PD gains the set-point controller shares with the gait's
+//! coordination controller (thesis §2.4.1: the same gains).
 use gaitlab_fit::biped::{Dynamics, Simulator};
 use gaitlab_fit::control::Controller;
 use gaitlab_fit::gait::Gait;
@@ -23,7 +25,15 @@ fn main() {
     let dy = Dynamics::new(g.model);
     let x0 = g.fixed_point;
     for rate in rates {
-        let ctrl = Controller::SetPoint(g.setpoint_controller(rate).unwrap());
+        let mut sp = g.setpoint_controller(rate).unwrap();
+        let env = |k: &str| std::env::var(k).ok().map(|v| v.parse::<f64>().unwrap());
+        if let Some(eps) = env("EPS") {
+            sp.gains.epsilon = eps;
+        }
+        if let Some(kd) = env("KD") {
+            sp.gains.kd = kd;
+        }
+        let ctrl = Controller::SetPoint(sp);
         let sim = Simulator::new(&dy, &ctrl, g.run_options());
         let mut map = |x: &[f64]| sim.return_map(x);
         match map(&x0) {
