@@ -22,17 +22,14 @@ fn main() {
     if rates.is_empty() {
         rates = vec![1000.0, 5000.0, 20000.0];
     }
+    let env = |k: &str| std::env::var(k).ok().map(|v| v.parse::<f64>().unwrap());
+    let (eps, kd) = (env("EPS"), env("KD"));
     let dy = Dynamics::new(g.model);
     let x0 = g.fixed_point;
     for rate in rates {
         let mut sp = g.setpoint_controller(rate).unwrap();
-        let env = |k: &str| std::env::var(k).ok().map(|v| v.parse::<f64>().unwrap());
-        if let Some(eps) = env("EPS") {
-            sp.gains.epsilon = eps;
-        }
-        if let Some(kd) = env("KD") {
-            sp.gains.kd = kd;
-        }
+        sp.gains.epsilon = eps.unwrap_or(sp.gains.epsilon);
+        sp.gains.kd = kd.unwrap_or(sp.gains.kd);
         let ctrl = Controller::SetPoint(sp);
         let sim = Simulator::new(&dy, &ctrl, g.run_options());
         let mut map = |x: &[f64]| sim.return_map(x);

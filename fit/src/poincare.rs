@@ -113,15 +113,14 @@ pub const SMOOTH_RADIUS_POWER: i32 = 16;
 /// the eigenvalues are simple, including where two of them share the largest modulus.
 pub fn smooth_radius(jac: &DMatrix<f64>) -> f64 {
     let p = SMOOTH_RADIUS_POWER;
-    let ev = jac.complex_eigenvalues();
-    let rho = ev.iter().map(|c| c.norm()).fold(0.0, f64::max);
+    let (ev, rho) = spectrum(jac);
     if rho == 0.0 || !rho.is_finite() {
         return rho;
     }
     // scaled by ρ so that |λ/ρ|^p ∈ [0, 1] whatever ρ is
     rho * ev
         .iter()
-        .map(|c| (c.norm() / rho).powi(p))
+        .map(|(re, im)| (re.hypot(*im) / rho).powi(p))
         .sum::<f64>()
         .powf(1.0 / p as f64)
 }

@@ -212,14 +212,14 @@ fn the_reduced_problem_evaluates_at_a_true_fixed_point_whatever_its_anchor() {
     assert!((a.f - b.f).abs() < 1e-9 * a.f.abs());
 }
 
-/// A recorded gait (`file` relative to the fit crate) and the same gait evaluated again from
-/// its file (fixed point, spectrum and metrics recomputed with its own run options).
 /// A gait file, its path relative to this crate.
 fn load(file: &str) -> gaitlab_fit::gait::Gait {
     let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(file);
     gaitlab_fit::gait::Gait::load(&path).unwrap()
 }
 
+/// A recorded gait (`file` relative to the fit crate) and the same gait evaluated again from
+/// its file (fixed point, spectrum and metrics recomputed with its own run options).
 fn reevaluated(file: &str) -> (gaitlab_fit::gait::Gait, gaitlab_fit::gait::Gait) {
     use gaitlab_fit::gait::evaluate_frozen;
     use gaitlab_fit::poincare::NewtonOptions;
