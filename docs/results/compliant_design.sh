@@ -20,11 +20,17 @@
 #      the smooth bound (Σ|λ|¹⁶)^{1/16} ≤ 0.9 and ≤ 0.8 (stability_measure = "smooth_radius"),
 #      then a firmer unassisted touchdown (min_touchdown_speed_m_s 0.05 → 0.15); 7 min more.
 #      ONLY=7 runs this stage alone.
+#   8. (added 2026-12-14) from gait (3)'s gait.json, the set-point controller's return map
+#      bounded as well (setpoint_stability_margin; the continuous set point tracking the
+#      gait's own cycle): both smooth bounds ≤ 1, then ≤ 0.995 (the speed equality then
+#      stops 2e-3 m/s short), then at 0.87 m/s with the knee and second-hump rows of stage 6
+#      (knee ≥ 30°, not binding); 7 min more. ONLY=8 runs this stage alone.
 # The gaits: $OUT/3_torque_100.gait.json (docs/results/stable_compliant_096_gait.json),
 # $OUT/5_stable_0.02.gait.json (docs/results/stable_compliant_0865_gait.json) and
 # $OUT/6_knee_48.gait.json (docs/results/stable_compliant_0865_knee_gait.json) and
-# $OUT/7_touchdown_0.15.gait.json (docs/results/stable_compliant_0865_margin_gait.json),
-# provenance added by hand.
+# $OUT/7_touchdown_0.15.gait.json (docs/results/stable_compliant_0865_margin_gait.json) and
+# $OUT/8_speed_0.87.gait.json (docs/results/stable_both_087_gait.json), provenance added by
+# hand.
 # A stage whose SQP cannot run leaves the previous design vector in place.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
@@ -73,6 +79,7 @@ for k in 40 40b 44 48; do
   stage "6_knee_$k" "speed_m_s = 0.865\nmax_torque_nm = 100.0\ncompliant_impulse_margin = 0.001\nstability_measure = \"spectral_radius\"\nstability_margin = 0.02\nmin_knee_deg = ${k%b}.0\nmin_second_hump_bw = 0.1\n" EIG=1 STAB=1 ITER=60
 done
 fi
+if [[ -z ${ONLY:-} || ${ONLY} == 7 ]]; then
 # stage 7 starts from the recorded gait (4)
 from=docs/results/stable_compliant_0865_knee_gait.json
 g4="speed_m_s = 0.865\nmax_torque_nm = 100.0\ncompliant_impulse_margin = 0.001\nmin_knee_deg = 48.0\nmin_second_hump_bw = 0.1\n"
@@ -81,3 +88,12 @@ for m in 0.1 0.2; do
   stage "7_smooth_$m" "${g4}stability_measure = \"smooth_radius\"\nstability_margin = $m\n" STAB=1 ITER=60
 done
 stage "7_touchdown_0.15" "${g4}stability_measure = \"smooth_radius\"\nstability_margin = 0.2\nmin_touchdown_speed_m_s = 0.15\n" STAB=1 ITER=60
+fi
+if [[ -z ${ONLY:-} || ${ONLY} == 8 ]]; then
+# stage 8 starts from the recorded gait (3): both controllers' maps bounded
+from=docs/results/stable_compliant_0865_gait.json
+g3="max_torque_nm = 100.0\ncompliant_impulse_margin = 0.001\nstability_measure = \"smooth_radius\"\n"
+stage "8_both_0" "${g3}speed_m_s = 0.865\nstability_margin = 0.0\nsetpoint_stability_margin = 0.0\n" STAB=1 ITER=40
+stage "8_both_0.005" "${g3}speed_m_s = 0.865\nstability_margin = 0.005\nsetpoint_stability_margin = 0.005\n" STAB=1 ITER=60
+stage "8_speed_0.87" "${g3}speed_m_s = 0.87\nstability_margin = 0.005\nsetpoint_stability_margin = 0.005\nmin_knee_deg = 30.0\nmin_second_hump_bw = 0.1\n" STAB=1 ITER=40
+fi

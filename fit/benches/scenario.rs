@@ -50,18 +50,25 @@ fn stabilization_one_surviving_coordination_point() {
     assert!(p.survived);
 }
 
-/// The set-point controller's cost per step (divan's items = completed steps): its
-/// zero-order hold restarts the integrator every 1 ms, so a set-point step costs far more than
-/// a coordination step. On G3 every set-point run fails within a few steps; this measures the
-/// nominal run's steps up to that failure.
+/// The set-point controller's cost per step (divan's items = completed steps), continuous
+/// (the scenarios' default: the set point projected onto the smooth nominal path at every
+/// evaluation) and held at 1 kHz (its zero-order hold restarts the integrator every 1 ms). On
+/// G3 every set-point run fails within a few steps; this measures the nominal run's steps up
+/// to that failure.
 #[divan::bench(sample_count = 10)]
 fn setpoint_run_per_step(bencher: divan::Bencher) {
+    setpoint_steps(bencher, None);
+}
+
+#[divan::bench(sample_count = 10)]
+fn setpoint_held_1khz_run_per_step(bencher: divan::Bencher) {
+    setpoint_steps(bencher, Some(1000.0));
+}
+
+fn setpoint_steps(bencher: divan::Bencher, rate_hz: Option<f64>) {
     let g = g3();
     let dy = Dynamics::new(g.model);
-    let ctrl = gaitlab_fit::control::Controller::SetPoint(
-        g.setpoint_controller(gaitlab_fit::scenario::SETPOINT_RATE_HZ)
-            .unwrap(),
-    );
+    let ctrl = gaitlab_fit::control::Controller::SetPoint(g.setpoint_controller(rate_hz).unwrap());
     let s = StabilizationSettings::default();
     let steps = run_point(g, &dy, ControllerKind::Setpoint, &ctrl, &s, 0.0, 0.0).steps_completed;
     bencher

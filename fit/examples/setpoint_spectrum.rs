@@ -4,7 +4,8 @@
 //! finite-difference Jacobian there at several difference steps (the held torques and the set
 //! point's index along the path make the map piecewise smooth at small scales, so the
 //! spectrum is trusted only where the steps agree).
-//! `cargo run --release -p gaitlab-fit --example setpoint_spectrum -- GAIT.json [RATE_HZ…]`;
+//! `cargo run --release -p gaitlab-fit --example setpoint_spectrum -- GAIT.json [RATE_HZ…]`
+//! (a rate of `continuous` for the continuous set point; default: continuous, 1000, 20000);
 //! env EPS, KD replace the PD gains the set-point controller shares with the gait's
 //! coordination controller (thesis §2.4.1: the same gains).
 use gaitlab_fit::biped::{Dynamics, Simulator};
@@ -12,15 +13,21 @@ use gaitlab_fit::control::Controller;
 use gaitlab_fit::gait::Gait;
 use gaitlab_fit::poincare::{NewtonOptions, fixed_point, jacobian, spectrum};
 
+fn label(rate: Option<f64>) -> String {
+    rate.map_or("continuous".to_string(), |r| format!("{r} Hz"))
+}
+
 fn main() {
     let mut args = std::env::args().skip(1);
     let path = args
         .next()
         .expect("usage: setpoint_spectrum GAIT.json [RATE_HZ…]");
     let g = Gait::load(std::path::Path::new(&path)).unwrap();
-    let mut rates: Vec<f64> = args.map(|a| a.parse().unwrap()).collect();
+    let mut rates: Vec<Option<f64>> = args
+        .map(|a| (a != "continuous").then(|| a.parse().unwrap()))
+        .collect();
     if rates.is_empty() {
-        rates = vec![1000.0, 5000.0, 20000.0];
+        rates = vec![None, Some(1000.0), Some(20000.0)];
     }
     let env = |k: &str| std::env::var(k).ok().map(|v| v.parse::<f64>().unwrap());
     let (eps, kd) = (env("EPS"), env("KD"));
@@ -40,9 +47,9 @@ fn main() {
                     .zip(&x0)
                     .map(|(a, b)| format!("{:.2e}", a - b))
                     .collect();
-                println!("{rate:6} Hz: P(x*) − x* = [{}]", r.join(", "));
+                println!("{}: P(x*) − x* = [{}]", label(rate), r.join(", "));
             }
-            Err(f) => println!("{rate:6} Hz: the map fails from x*: {f}"),
+            Err(f) => println!("{}: the map fails from x*: {f}", label(rate)),
         }
         let nopt = NewtonOptions {
             tol: 1e-9,

@@ -82,6 +82,43 @@ fn a_knee_flexion_bound_adds_one_row_with_its_value() {
     assert_eq!(constraint_names(&with).1.len(), without.len() + 1);
 }
 
+/// The set-point row (`setpoint_stability_margin`): last of the inequalities, named, linear in
+/// its margin, zero while the stability bounds are off (phase 1), and active at gait (6),
+/// which the design stopped on with it binding (7e-7 at the design's tolerance 1e-11).
+#[test]
+fn a_set_point_stability_margin_adds_one_row_active_at_the_gait_designed_with_it() {
+    use gaitlab_fit::gait::design::StabilityMeasure;
+    let g = load("../docs/results/stable_both_087_gait.json");
+    let z = encode(&g.coordination, &g.fixed_point);
+    let row = |m: f64, stability: bool| {
+        let mut p = GaitDesign::new(
+            g.model,
+            g.coordination.gains,
+            DesignSettings {
+                speed_m_s: 0.87,
+                step_length_m: None,
+                compliant_impulse_margin: 0.001,
+                stability_measure: StabilityMeasure::SmoothRadius,
+                stability_margin: 0.005,
+                setpoint_stability_margin: Some(m),
+                min_knee_deg: Some(30.0),
+                min_second_hump_bw: Some(0.1),
+                ..DesignSettings::default()
+            },
+        );
+        p.stability = stability;
+        let (_, names) = constraint_names(&p.settings);
+        assert_eq!(names.last(), Some(&"set-point spectral radius"));
+        let pt = p.point(&z).unwrap();
+        assert_eq!(pt.value.ineq.len(), names.len());
+        *pt.value.ineq.last().unwrap()
+    };
+    let (at, wide) = (row(0.005, true), row(0.1, true));
+    assert!(at.abs() < 1e-4, "the row at gait (6): {at}");
+    assert!(((at - wide) - 0.095).abs() < 1e-12, "{at} {wide}");
+    assert_eq!(row(0.005, false), 0.0);
+}
+
 #[test]
 fn an_infeasible_stop_names_the_violated_constraints() {
     let mut p = GaitDesign::new(
@@ -318,6 +355,16 @@ fn the_recorded_compliant_gaits_are_periodic_physical_and_stable() {
             54.40,
             0.80,
         ),
+        // gait (6): gait (3) redesigned so that the set-point controller's map contracts too
+        (
+            "stable_both_087_gait.json",
+            0.8700,
+            0.4624,
+            112.90,
+            63.69,
+            32.53,
+            0.995,
+        ),
     ] {
         let (g, again) = reevaluated(&format!("../docs/results/{file}"));
         assert_eq!(g.model.touchdown, TouchdownModel::Compliant, "{file}");
@@ -512,4 +559,147 @@ fn the_stability_measures_are_read_by_their_documented_names() {
             toml::from_str(&format!("stability_measure = \"{name}\"\n")).unwrap();
         assert_eq!(s.stability_measure, measure, "{name}");
     }
+}
+
+/// Gait (6), designed with the set-point controller's return map bounded as well
+/// (`setpoint_stability_margin`, docs/RESULTS.md "Both controllers on one gait"): from its
+/// fixed point the continuous set-point controller walks the gait's own cycle (held at 1 kHz
+/// it does not, by 8e-3 m/s in ẏ), and its map contracts with ρ 0.980 (forward differences
+/// of relative step 1e-5; the probe `setpoint_spectrum` gives 0.980 at 1e-4 and 1e-5 too).
+#[test]
+fn the_set_point_map_of_the_gait_designed_for_both_contracts() {
+    use gaitlab_fit::biped::{Dynamics, Simulator};
+    use gaitlab_fit::control::Controller;
+    use gaitlab_fit::poincare::{NewtonOptions, jacobian, spectrum};
+    let g = load("../docs/results/stable_both_087_gait.json");
+    let dy = Dynamics::new(g.model);
+    let x = g.fixed_point;
+    let residual = |rate: Option<f64>| {
+        let ctrl = Controller::SetPoint(g.setpoint_controller(rate).unwrap());
+        let sim = Simulator::new(&dy, &ctrl, g.run_options());
+        let p = sim.return_map(&x).unwrap();
+        p.iter()
+            .zip(&x)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max)
+    };
+    // measured 9.4e-6 (the path fit carried through a cycle) and 8.1e-3
+    let (continuous, held) = (residual(None), residual(Some(1000.0)));
+    assert!(continuous < 3e-5, "continuous: P(x*) − x* = {continuous:e}");
+    assert!(held > 3e-3, "held at 1 kHz: P(x*) − x* = {held:e}");
+    let ctrl = Controller::SetPoint(g.setpoint_controller(None).unwrap());
+    let sim = Simulator::new(&dy, &ctrl, g.run_options());
+    let opts = NewtonOptions {
+        fd_rel: 1e-5,
+        ..NewtonOptions::default()
+    };
+    let j = jacobian(&mut |v: &[f64]| sim.return_map(v), &x, &opts).unwrap();
+    let rho = spectrum(&j).1;
+    assert!((rho - 0.980).abs() < 1e-3, "set-point ρ {rho}");
+}
+
+/// Scenarios I and II on gait (6), the one nominal gait both controllers walk (docs/RESULTS.md
+/// "Both controllers on one gait", from `gaitlab scenario stabilization|speed`). Scenario I along
+/// the two axes through the nominal: coordination tolerates hip [0, +30] % and knee [0, +15]°,
+/// set-point hip [0, +20] % and knee [0, +6]°, and wherever both tolerate a deviation the
+/// coordination controller needs less peak torque (by 0.15–0.84 N m; the same at the nominal).
+/// Scenario II: both gain speed monotonically; the set-point controller survives impulses up
+/// to 0.0002 BW·s and gains more there than coordination (3.7 against 2.2 mm/s), and with
+/// coordination the cadence falls slightly while the assisted step lengthens — the opposite
+/// of the thesis's coordination response (RESULTS.md explains).
+#[test]
+fn both_controllers_walk_the_gait_designed_for_both() {
+    use gaitlab_fit::scenario::speed::{SpeedSettings, run_speed};
+    use gaitlab_fit::scenario::stabilization::{StabilizationSettings, run_stabilization};
+    use gaitlab_fit::scenario::{ControllerKind, GridAxis};
+    let g = load("../docs/results/stable_both_087_gait.json");
+    let axis = |lo: f64, hi: f64, step: f64| GridAxis { lo, hi, step };
+    let along = |hip: GridAxis, knee: GridAxis| {
+        let settings = StabilizationSettings {
+            hip_dev_pct: hip,
+            knee_dev_deg: knee,
+            ..StabilizationSettings::default()
+        };
+        run_stabilization(&g, &settings, &|| {}).unwrap()
+    };
+    let hip = along(axis(0.0, 50.0, 5.0), axis(0.0, 0.0, 3.0));
+    let knee = along(axis(0.0, 0.0, 5.0), axis(0.0, 30.0, 3.0));
+    let hi = |r: &gaitlab_fit::scenario::stabilization::StabilizationResult,
+              c: ControllerKind,
+              of_hip: bool| {
+        let s = r.controllers.iter().find(|s| s.controller == c).unwrap();
+        let range = if of_hip {
+            s.tolerable_hip_range_pct
+        } else {
+            s.tolerable_knee_range_deg
+        };
+        range.map_or(f64::NAN, |r| r.hi)
+    };
+    let (co, sp) = (ControllerKind::Coordination, ControllerKind::Setpoint);
+    assert_eq!((hi(&hip, co, true), hi(&knee, co, false)), (30.0, 15.0));
+    assert_eq!((hi(&hip, sp, true), hi(&knee, sp, false)), (20.0, 6.0));
+    let mut common = 0;
+    for r in [&hip, &knee] {
+        for p in r
+            .points
+            .iter()
+            .filter(|p| p.controller == sp && p.tolerable)
+        {
+            let q = r
+                .points
+                .iter()
+                .find(|q| {
+                    q.controller == co
+                        && q.hip_dev_pct == p.hip_dev_pct
+                        && q.knee_dev_deg == p.knee_dev_deg
+                })
+                .unwrap();
+            assert!(q.tolerable, "set-point alone tolerates {p:?}");
+            let (a, b) = (q.peak_torque_nm.unwrap(), p.peak_torque_nm.unwrap());
+            if p.hip_dev_pct == 0.0 && p.knee_dev_deg == 0.0 {
+                assert!((a - b).abs() < 0.01, "nominal: {a} vs {b}");
+            } else {
+                assert!(
+                    a < b - 0.1,
+                    "{} %, {}°: {a} vs {b}",
+                    p.hip_dev_pct,
+                    p.knee_dev_deg
+                );
+                common += 1;
+            }
+        }
+    }
+    assert_eq!(common, 6);
+    let settings = SpeedSettings {
+        impulses_bw_s: (0..=10).map(|k| k as f64 * 1e-4).collect(),
+        ..SpeedSettings::default()
+    };
+    let r = run_speed(&g, &settings).unwrap();
+    let runs =
+        |c: ControllerKind| -> Vec<_> { r.runs.iter().filter(|x| x.controller == c).collect() };
+    let (co_runs, sp_runs) = (runs(co), runs(sp));
+    assert!(co_runs.iter().all(|x| x.survived));
+    let sp_survived: Vec<bool> = sp_runs.iter().map(|x| x.survived).collect();
+    assert_eq!(&sp_survived[..4], &[true, true, true, false]);
+    for w in co_runs.windows(2) {
+        assert!(w[1].delta_speed_m_s.unwrap() > w[0].delta_speed_m_s.unwrap());
+    }
+    let dv = |x: &gaitlab_fit::scenario::speed::SpeedRun| x.delta_speed_m_s.unwrap();
+    // measured 2.23 and 3.68 mm/s at 0.0002 BW·s
+    assert!(
+        (dv(co_runs[2]) - 2.23e-3).abs() < 5e-5,
+        "{}",
+        dv(co_runs[2])
+    );
+    assert!(
+        (dv(sp_runs[2]) - 3.68e-3).abs() < 5e-5,
+        "{}",
+        dv(sp_runs[2])
+    );
+    // coordination at 0.001 BW·s: cadence 112.90 → 112.51 steps/min, step 0.4624 → 0.4682 m
+    let (c0, c10) = (co_runs[0], co_runs[10]);
+    let cadence = c10.cadence_steps_min.unwrap() - c0.cadence_steps_min.unwrap();
+    let step = c10.step_length_m.unwrap() / c0.step_length_m.unwrap() - 1.0;
+    assert!((cadence + 0.39).abs() < 0.02, "Δcadence {cadence}");
+    assert!((step - 0.0126).abs() < 5e-4, "Δstep {step}");
 }

@@ -1,6 +1,7 @@
 //! The set-point controller (thesis §2.4.1, docs/MODEL.md choice 13) on the recorded stable
-//! gait: started on its own nominal it must follow it, with an error that vanishes with the
-//! discretisation (the nominal table's spacing and the hold period, here equal).
+//! gait: started on its own nominal it must follow it — held, with an error that vanishes
+//! with the discretisation (the nominal table's spacing and the hold period, here equal);
+//! continuous, with the error of the smooth path fitted to the table.
 
 use gaitlab_fit::biped::{Dynamics, PhaseName, RunOptions, Sample, Simulator};
 use gaitlab_fit::control::{Controller, SetPoint};
@@ -14,8 +15,9 @@ fn stable_gait() -> Gait {
 
 /// Largest |q_c(set point) − q_c(coordination)| over the samples both runs share, per swing:
 /// (assisted swing: hip and knee, unassisted swing: hip), with the nominal recorded and the
-/// torque held every `period_s`.
-fn tracking_error(g: &Gait, period_s: f64) -> (f64, f64) {
+/// torque held every `period_s` (`continuous`: the set point re-projected at every
+/// evaluation instead).
+fn tracking_error(g: &Gait, period_s: f64, continuous: bool) -> (f64, f64) {
     let dy = Dynamics::new(g.model);
     let opts = RunOptions {
         steps: 2,
@@ -27,7 +29,7 @@ fn tracking_error(g: &Gait, period_s: f64) -> (f64, f64) {
     let sp = Controller::SetPoint(SetPoint::from_nominal(
         &nominal.samples,
         g.coordination.gains,
-        1.0 / period_s,
+        (!continuous).then_some(1.0 / period_s),
     ));
     let run = Simulator::new(&dy, &sp, opts).run(&g.fixed_point);
     assert!(run.failure.is_none(), "{:?}", run.failure);
@@ -72,8 +74,8 @@ fn set_point_follows_a_nominal_that_turns_back() {
     // same spacing is a first-order method: a quarter of the period, a quarter of the error
     // (measured ratios 0.25 assisted, 0.18 unassisted).
     let g = stable_gait();
-    let (as_1ms, us_1ms) = tracking_error(&g, 1e-3);
-    let (as_q, us_q) = tracking_error(&g, 2.5e-4);
+    let (as_1ms, us_1ms) = tracking_error(&g, 1e-3, false);
+    let (as_q, us_q) = tracking_error(&g, 2.5e-4, false);
     assert!(
         us_1ms < 0.011,
         "unassisted hip off its nominal by {us_1ms} rad at 1 kHz"
@@ -92,4 +94,34 @@ fn set_point_follows_a_nominal_that_turns_back() {
         "unassisted error ratio {} (first order: 0.25)",
         us_q / us_1ms
     );
+}
+
+#[test]
+fn the_continuous_set_point_follows_its_nominal_to_the_path_s_accuracy() {
+    // The same nominal (1 ms samples) as one smooth path per swing and the set point projected
+    // onto it at every evaluation: no hold and no table spacing is left, so the run reproduces
+    // the coordination cycle to the path fit's accuracy carried through a swing, far below the
+    // held controller's 1e-3 rad. On gait (6) of docs/RESULTS.md both swings; on the
+    // stable gait above the assisted swing only — its unassisted hip turns back within 3 mrad
+    // and the nearest point of the path then lies on the other branch at the swing's first
+    // instant (docs/MODEL.md choice 13), which the held controller's walk along the table
+    // avoids.
+    let p = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../docs/results/stable_both_087_gait.json");
+    let both = Gait::load(&p).unwrap();
+    let (a, u) = tracking_error(&both, 1e-3, true);
+    // measured 1.7e-12 and 1.1e-5 rad (the unassisted error grows smoothly through the
+    // swing's last 60 ms, where |u3| nears 98 N m, with the same torques to 1e-3 N m)
+    assert!(
+        a < 1e-9,
+        "gait (6): assisted joints off their nominal by {a} rad"
+    );
+    assert!(
+        u < 3e-5,
+        "gait (6): unassisted hip off its nominal by {u} rad"
+    );
+    // measured 2.3e-10 and 0.15 rad
+    let (a, u) = tracking_error(&stable_gait(), 1e-3, true);
+    assert!(a < 1e-8, "assisted joints off their nominal by {a} rad");
+    assert!(u > 0.1, "the unassisted swing kept to its branch ({u} rad)");
 }

@@ -9,7 +9,7 @@ use crate::figures::{self, Figure};
 use gaitlab_fit::gait::Gait;
 use gaitlab_fit::scenario::speed::{SpeedSettings, run_speed};
 use gaitlab_fit::scenario::stabilization::{StabilizationSettings, run_stabilization};
-use gaitlab_fit::scenario::{GridAxis, SETPOINT_RATE_HZ, SPEED_TOLERANCE, STABILIZATION_TOLERANCE};
+use gaitlab_fit::scenario::{GridAxis, SPEED_TOLERANCE, STABILIZATION_TOLERANCE};
 use serde::Serialize;
 use sha2::{Digest, Sha256};
 use std::path::{Path, PathBuf};
@@ -42,9 +42,10 @@ pub struct Common {
     /// Steps per run.
     #[arg(long, default_value_t = 50)]
     pub steps: usize,
-    /// Zero-order-hold rate of the set-point controller, Hz.
-    #[arg(long, default_value_t = SETPOINT_RATE_HZ)]
-    pub setpoint_rate_hz: f64,
+    /// Zero-order-hold rate of the set-point controller, Hz (a robot's servo loop, e.g.
+    /// 1000); without it the set point is continuous.
+    #[arg(long)]
+    pub setpoint_rate_hz: Option<f64>,
     /// Threads (default: all cores).
     #[arg(long)]
     pub jobs: Option<usize>,

@@ -49,6 +49,10 @@ pub struct SimulateArgs {
     /// First step that gets the push-off impulse.
     #[arg(long, default_value_t = 0)]
     pub impulse_from_step: usize,
+    /// Zero-order-hold rate of the set-point controller, Hz (e.g. 1000, a robot's servo
+    /// loop); without it the set point is continuous, as in the scenarios.
+    #[arg(long)]
+    pub setpoint_rate_hz: Option<f64>,
     /// Output sample period, s (0: every integrator step).
     #[arg(long, default_value_t = 0.005)]
     pub sample_period_s: f64,
@@ -154,10 +158,17 @@ fn spec(a: &SimulateArgs) -> Result<(SimulationSpec, Option<SetPoint>), Failure>
                     "the nominal gait for the set-point controller does not walk: {f}"
                 )));
             }
+            if let Some(rate) = a.setpoint_rate_hz
+                && !(rate.is_finite() && rate > 0.0)
+            {
+                return Err(Failure::Input(format!(
+                    "--setpoint-rate-hz {rate}: expected a finite rate > 0 Hz"
+                )));
+            }
             Some(SetPoint::from_nominal(
                 &r.samples,
                 coordination.gains,
-                1000.0,
+                a.setpoint_rate_hz,
             ))
         }
     };

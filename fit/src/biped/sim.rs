@@ -635,6 +635,16 @@ impl<'a> Simulator<'a> {
         rec.phase = name;
         rec.step = step;
         rec.dense.clear();
+        // a controller that cannot compute a torque at all (a bad pattern, a set point
+        // without a nominal path) fails at the phase's start; the decoupling guard, which
+        // watches a sign change, would never see it (a held controller fails at its first
+        // sample instead)
+        if self.ctrl.zoh_period().is_none()
+            && let Some(e) = dom.eval(y0).control_error
+            && !matches!(e, ControlError::SingularDecoupling { .. })
+        {
+            return Err(fail(kind_of_control(e), t0));
+        }
         let ev = EventSettings::default();
         let end = run_domain(
             dom,
@@ -664,6 +674,14 @@ impl<'a> Simulator<'a> {
                         rec.flush_phase(dom, t0, e.t);
                     }
                     Ok(PhaseOut { t: e.t, y: e.y })
+                } else if k == GuardKind::Decoupling {
+                    // the guard also stops a controller that cannot compute a torque at all
+                    // (e.g. a set point without a nominal path): say which
+                    let kind = dom
+                        .eval(&e.y)
+                        .control_error
+                        .map_or(FailureKind::SingularDecoupling, kind_of_control);
+                    Err(fail(kind, e.t))
                 } else {
                     Err(fail(kind_of_guard(k), e.t))
                 }
@@ -1440,7 +1458,7 @@ mod tests {
         let sp = Controller::SetPoint(SetPoint::from_nominal(
             &nominal_run.samples,
             Gains::default(),
-            1000.0,
+            Some(1000.0),
         ));
         let r =
             Simulator::new(&dy, &sp, RunOptions::prototype()).run(&Coordination::REFERENCE_SECTION);
@@ -1505,23 +1523,26 @@ mod tests {
     }
 
     #[test]
-    fn a_failing_zero_order_hold_sample_is_a_typed_failure() {
-        // an empty nominal trajectory cannot give a set point: the held sample fails and the
-        // run ends with a typed failure at the first sample instead of swinging with u = 0
+    fn a_set_point_without_a_nominal_is_a_typed_failure() {
+        // an empty nominal trajectory cannot give a set point: held, the first sample fails;
+        // continuous, the first evaluation does; either way the run ends with a typed failure
+        // at the swing's start instead of swinging with u = 0
         let dy = Dynamics::new(BipedParams::default());
-        let sp = Controller::SetPoint(SetPoint {
-            assisted: NominalSwing::default(),
-            unassisted: NominalSwing::default(),
-            gains: Gains::default(),
-            rate_hz: 1000.0,
-            torque_limit_nm: None,
-        });
-        let r =
-            Simulator::new(&dy, &sp, RunOptions::prototype()).run(&Coordination::REFERENCE_SECTION);
-        let f = r.failure.unwrap();
-        assert_eq!(f.kind, FailureKind::BadController);
-        assert_eq!(f.phase, PhaseName::AS);
-        assert_eq!(f.t_s, 0.0);
+        for rate_hz in [Some(1000.0), None] {
+            let sp = Controller::SetPoint(SetPoint {
+                assisted: NominalSwing::default(),
+                unassisted: NominalSwing::default(),
+                gains: Gains::default(),
+                rate_hz,
+                torque_limit_nm: None,
+            });
+            let r = Simulator::new(&dy, &sp, RunOptions::prototype())
+                .run(&Coordination::REFERENCE_SECTION);
+            let f = r.failure.unwrap();
+            assert_eq!(f.kind, FailureKind::BadController, "{rate_hz:?}: {f:?}");
+            assert_eq!(f.phase, PhaseName::AS);
+            assert_eq!(f.t_s, 0.0);
+        }
     }
 
     #[test]

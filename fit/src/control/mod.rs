@@ -1,13 +1,15 @@
 //! Swing-leg controllers (thesis §2.3 and §2.4.1): the interlimb-coordination controller
 //! (virtual constraints y = q_c − h_d(θ) with Bézier h_d, input–output linearisation and the
 //! PD law of eqs. 49–51), the set-point controller (a set point along a discretised nominal
-//! trajectory, eqs. 56–62, held at a fixed rate) and the passive controller (zero torque).
+//! trajectory, eqs. 56–62, held at a fixed rate or continuous on a smooth path through it,
+//! [`path`]) and the passive controller (zero torque).
 //!
 //! Controlled coordinates and phase variable, as in eqs. 44–45 (docs/MODEL.md):
 //! AS q_c = (φ_thigh − φ_U, φ_shank − φ_thigh) (assisted hip, assisted knee flexion), θ = φ_U;
 //! US q_c = φ_U − φ_A (unassisted hip), θ = φ_A; φ of a stance leg is its SLIP angle.
 
 pub mod bezier;
+pub mod path;
 
 use crate::biped::{Factor, Mode, NQ, Terms};
 use bezier::Bezier;
@@ -301,6 +303,11 @@ pub struct NominalSwing {
     pub v: Vec<[f64; 2]>,
     /// Accelerations A_d.
     pub a: Vec<[f64; 2]>,
+    /// The same swing as one smooth path in time, for the continuous set point
+    /// ([`NominalSwing::project`]); derived from the samples, so not serialised (boxed: it
+    /// is larger than the rest of the controller).
+    #[serde(skip)]
+    pub path: Option<Box<path::SmoothPath>>,
 }
 
 impl NominalSwing {
@@ -341,10 +348,20 @@ impl NominalSwing {
         }
         Some(k)
     }
+
+    /// The continuous set point (Q_d, V_d, A_d): the point of the swing's smooth path
+    /// ([`path::SmoothPath`]) nearest to (q_c, q̇_c) in the metric of [`NominalSwing::track`],
+    /// over the whole swing. Stateless, so the closed-loop vector field is a function of the
+    /// state alone, and smooth wherever the nearest point is unique; the velocity term keeps
+    /// the two branches of a joint that turns back apart (they pass the same positions with
+    /// opposite velocities). `None` without a path.
+    pub fn project(&self, qc: &[f64; 2], qcd: &[f64; 2], tau_s: f64) -> Option<[[f64; 2]; 3]> {
+        self.path.as_ref().map(|p| p.nearest(qc, qcd, tau_s))
+    }
 }
 
-/// Set-point controller: the set point along the nominal path (`NominalSwing::track`), PD with
-/// the same gains, held at `rate_hz`.
+/// Set-point controller: the set point along the nominal path, PD with the same gains; held at
+/// `rate_hz` (`NominalSwing::track`) or continuous (`NominalSwing::project`).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct SetPoint {
@@ -355,8 +372,11 @@ pub struct SetPoint {
     /// PD gains.
     #[serde(default)]
     pub gains: Gains,
-    /// Zero-order-hold rate [Hz].
-    pub rate_hz: f64,
+    /// Zero-order-hold rate [Hz] (a robot's servo loop: the set point and the torque are
+    /// latched every 1/rate); `None`: continuous, the set point re-projected at every
+    /// evaluation of the vector field ([`NominalSwing::project`]; the thesis's "at each
+    /// iteration in the simulation", and the idealisation the coordination controller has).
+    pub rate_hz: Option<f64>,
     /// Optional torque limit [N m].
     #[serde(default)]
     pub torque_limit_nm: Option<f64>,
@@ -366,9 +386,14 @@ impl SetPoint {
     /// The set-point controller of a nominal gait (thesis eqs. 56–58): its recorded samples of
     /// the assisted swing (AS: hip q3, knee q4) and the unassisted swing (US: hip φ_U − φ_A),
     /// with velocities from the recorded rates and accelerations by central differences.
-    /// Record the nominal run finely (e.g. `sample_period_s = 0.001`): the controller's set
-    /// point is one of these points ([`NominalSwing::track`]).
-    pub fn from_nominal(samples: &[crate::biped::Sample], gains: Gains, rate_hz: f64) -> SetPoint {
+    /// Record the nominal run finely (e.g. `sample_period_s = 0.001`): the held controller's
+    /// set point is one of these points ([`NominalSwing::track`]); the continuous one's is on
+    /// the smooth path fitted to them ([`NominalSwing::project`]).
+    pub fn from_nominal(
+        samples: &[crate::biped::Sample],
+        gains: Gains,
+        rate_hz: Option<f64>,
+    ) -> SetPoint {
         use crate::biped::PhaseName;
         let mk = |phase: PhaseName, assisted: bool| {
             let s: Vec<&crate::biped::Sample> =
@@ -394,13 +419,19 @@ impl SetPoint {
                 }
             };
             let mut n = NominalSwing::default();
+            let mut t = Vec::new();
             for k in 1..s.len().saturating_sub(1) {
+                t.push(s[k].t_s);
                 let dt = s[k + 1].t_s - s[k - 1].t_s;
                 let (a, b) = (qcd(s[k + 1]), qcd(s[k - 1]));
                 n.q.push(qc(s[k]));
                 n.v.push(qcd(s[k]));
                 n.a.push([(a[0] - b[0]) / dt, (a[1] - b[1]) / dt]);
             }
+            // fitted to the kept points only, as a loaded export is, so that both give the
+            // same controller (the path reaches the dropped end points by extrapolation)
+            n.path =
+                path::SmoothPath::fit(&t, &n.q, &n.v, if assisted { 2 } else { 1 }).map(Box::new);
             n
         };
         SetPoint {
@@ -436,7 +467,7 @@ impl Controller {
     /// Zero-order-hold period, if the controller is discontinuous.
     pub fn zoh_period(&self) -> Option<f64> {
         match self {
-            Controller::SetPoint(s) => Some(1.0 / s.rate_hz),
+            Controller::SetPoint(s) => s.rate_hz.map(|r| 1.0 / r),
             _ => None,
         }
     }
@@ -501,10 +532,19 @@ impl Controller {
                 };
                 let g = s.gains;
                 let tau_s = g.epsilon * g.kd / g.kp;
-                let k = nominal
-                    .track(&sc.qc, &sc.qcd, sc.n, tau_s, *set_point)
-                    .ok_or(ControlError::BadPattern("empty nominal trajectory"))?;
-                *set_point = k;
+                let sp =
+                    match s.rate_hz {
+                        Some(_) => {
+                            let k = nominal
+                                .track(&sc.qc, &sc.qcd, sc.n, tau_s, *set_point)
+                                .ok_or(ControlError::BadPattern("empty nominal trajectory"))?;
+                            *set_point = k;
+                            [nominal.q[k], nominal.v[k], nominal.a[k]]
+                        }
+                        None => nominal.project(&sc.qc, &sc.qcd, tau_s).ok_or(
+                            ControlError::BadPattern("nominal trajectory without a path"),
+                        )?,
+                    };
                 let mut o = Output {
                     jac: sc.jqc,
                     bias: sc.qc_bias,
@@ -512,9 +552,9 @@ impl Controller {
                 };
                 let mut w = [0.0; 2];
                 for i in 0..sc.n {
-                    o.y[i] = sc.qc[i] - nominal.q[k][i];
-                    o.yd[i] = sc.qcd[i] - nominal.v[k][i];
-                    w[i] = nominal.a[k][i]
+                    o.y[i] = sc.qc[i] - sp[0][i];
+                    o.yd[i] = sc.qcd[i] - sp[1][i];
+                    w[i] = sp[2][i]
                         - g.kd / g.epsilon * o.yd[i]
                         - g.kp / (g.epsilon * g.epsilon) * o.y[i];
                 }

@@ -14,6 +14,7 @@
 
 use crate::biped::{BipedParams, Dynamics, PhaseName, RunOptions, Sample, Simulator};
 use crate::control::bezier::MAX_DEGREE;
+use crate::control::path::SmoothPath;
 use crate::control::{Controller, Coordination, Gains, NominalSwing, SetPoint, SwingPattern};
 use crate::gait::Gait;
 use serde::{Deserialize, Serialize};
@@ -391,7 +392,7 @@ pub fn export(gait: &Gait, setpoint_rate_hz: f64) -> Result<Export, ExportError>
         }
     }
     let nominal = nominal_cycle(gait)?;
-    let mut sp = SetPoint::from_nominal(&nominal, c.gains, setpoint_rate_hz);
+    let mut sp = SetPoint::from_nominal(&nominal, c.gains, Some(setpoint_rate_hz));
     sp.torque_limit_nm = c.torque_limit_nm;
     if sp.assisted.q.is_empty() || sp.unassisted.q.is_empty() {
         return Err(ExportError::Walk(
@@ -695,6 +696,9 @@ pub fn to_controllers(f: &ControllerFile, path: &str) -> Result<LoadedController
         let cols = joints.len();
         let ok = n.joints.iter().map(String::as_str).collect::<Vec<_>>() == joints
             && n.samples > 0
+            && n.t_s.len() == n.samples
+            && finite(&n.t_s)
+            && n.t_s.windows(2).all(|w| w[1] > w[0])
             && [&n.position_rad, &n.velocity_rad_s, &n.acceleration_rad_s2]
                 .iter()
                 .all(|t| t.len() == n.samples && t.iter().all(|r| r.len() == cols && finite(r)));
@@ -702,18 +706,20 @@ pub fn to_controllers(f: &ControllerFile, path: &str) -> Result<LoadedController
             return Err(bad(
                 field,
                 format!(
-                    "expected joints {joints:?} and `samples` rows of {cols} finite numbers in position_rad, velocity_rad_s and acceleration_rad_s2"
+                    "expected joints {joints:?}, `samples` increasing finite times in t_s and `samples` rows of {cols} finite numbers in position_rad, velocity_rad_s and acceleration_rad_s2"
                 ),
             ));
         }
         let pad = |t: &[Vec<f64>]| {
             t.iter()
                 .map(|r| [r[0], if cols > 1 { r[1] } else { 0.0 }])
-                .collect()
+                .collect::<Vec<[f64; 2]>>()
         };
+        let (q, v) = (pad(&n.position_rad), pad(&n.velocity_rad_s));
         Ok(NominalSwing {
-            q: pad(&n.position_rad),
-            v: pad(&n.velocity_rad_s),
+            path: SmoothPath::fit(&n.t_s, &q, &v, cols).map(Box::new),
+            q,
+            v,
             a: pad(&n.acceleration_rad_s2),
         })
     };
@@ -721,7 +727,7 @@ pub fn to_controllers(f: &ControllerFile, path: &str) -> Result<LoadedController
         assisted: nominal(&sp.assisted, "setpoint.assisted", &JOINT_NAMES[..2])?,
         unassisted: nominal(&sp.unassisted, "setpoint.unassisted", &JOINT_NAMES[2..])?,
         gains: sp.gains,
-        rate_hz: sp.rate_hz,
+        rate_hz: Some(sp.rate_hz),
         torque_limit_nm: f.torque_limit_nm,
     };
     let unassisted = patterns.pop().expect("two patterns");

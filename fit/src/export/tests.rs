@@ -24,7 +24,8 @@ fn export_load_reconstructs_the_controllers_bit_for_bit() {
     // 1 kHz cycle)
     assert_eq!(
         l.setpoint,
-        g.setpoint_controller(DEFAULT_SETPOINT_RATE_HZ).unwrap()
+        g.setpoint_controller(Some(DEFAULT_SETPOINT_RATE_HZ))
+            .unwrap()
     );
     // the file parses back to the same value
     let again: ControllerFile = serde_json::from_str(&text).unwrap();
@@ -75,7 +76,10 @@ fn loaded_setpoint_controller_walks_the_same_cycle_as_the_in_memory_one() {
     let e = export(g, DEFAULT_SETPOINT_RATE_HZ).unwrap();
     let l = from_json(&e.file.to_json(), "controller.json").unwrap();
     let dy = Dynamics::new(g.model);
-    let mem = Controller::SetPoint(g.setpoint_controller(DEFAULT_SETPOINT_RATE_HZ).unwrap());
+    let mem = Controller::SetPoint(
+        g.setpoint_controller(Some(DEFAULT_SETPOINT_RATE_HZ))
+            .unwrap(),
+    );
     let a = Simulator::new(&dy, &mem, g.run_options()).return_map(&g.fixed_point);
     let b =
         Simulator::new(&dy, &l.setpoint_controller(), l.run_options).return_map(&l.start_section);

@@ -29,7 +29,7 @@ use crate::biped::sim::COMPLIANT_SLIP_BW_S;
 use crate::biped::{
     BipedParams, Dynamics, PhaseName, RunOptions, RunResult, Simulator, TouchdownModel,
 };
-use crate::control::{Controller, Coordination, Gains, SwingPattern};
+use crate::control::{Controller, Coordination, Gains, SetPoint, SwingPattern};
 use crate::gait::freeze_run;
 use crate::optim::sqp::{
     Evaluation, IterationRecord, NotEvaluable, SlowProgress, SqpResult, SqpSettings, SqpStatus,
@@ -178,6 +178,13 @@ pub struct DesignSettings {
     /// default's are 10 % off, and 3× faster on S03, it stalled S02's stability bound and the
     /// round trip's final stage (docs/PERFORMANCE.md, 2026-12-13).
     pub implicit_gradients: bool,
+    /// Also bound the set-point controller's return map (thesis §2.4.1, the continuous set
+    /// point tracking this gait's own cycle with the same gains): its stability measure
+    /// ≤ 1 − this margin, imposed with NEC2. `None`: only the coordination map is bounded.
+    /// Why: the scenarios compare the two controllers from one nominal gait, and on the
+    /// gaits designed for coordination alone the set-point map is unstable (ρ 1.09–5.3,
+    /// docs/RESULTS.md), so the set-point controller walks no scenario run.
+    pub setpoint_stability_margin: Option<f64>,
 }
 
 /// The quantity NEC2 keeps below 1 − margin.
@@ -224,6 +231,7 @@ impl Default for DesignSettings {
             impose_stability: true,
             stability_measure: StabilityMeasure::Gelfand,
             implicit_gradients: false,
+            setpoint_stability_margin: None,
         }
     }
 }
@@ -330,6 +338,9 @@ pub fn constraint_names(s: &DesignSettings) -> (Vec<&'static str>, Vec<&'static 
     }
     if s.min_second_hump_bw.is_some() {
         ineq.extend(["second GRF hump assisted", "second GRF hump unassisted"]);
+    }
+    if s.setpoint_stability_margin.is_some() {
+        ineq.push("set-point spectral radius");
     }
     (eq, ineq)
 }
@@ -479,26 +490,11 @@ impl GaitDesign {
         let rho = match freeze_run(&c, &r) {
             _ if !self.stability && s.phase1_stability_cap.is_none() => 0.0,
             Some(frozen) => {
-                let sim = Simulator::new(
-                    &self.dy,
-                    &frozen,
-                    RunOptions {
-                        steps: 2,
-                        ..self.opts()
-                    },
-                );
-                let mut map = |v: &[f64]| sim.return_map(v);
-                let nopt = NewtonOptions {
-                    fd_rel: 1e-5,
-                    ..NewtonOptions::default()
+                let opts = RunOptions {
+                    steps: 2,
+                    ..self.opts()
                 };
-                let jac = jacobian(&mut map, &x, &nopt)
-                    .map_err(|f| NotEvaluable(format!("spectral radius: {f}")))?;
-                match s.stability_measure {
-                    StabilityMeasure::Gelfand => spectral_bound(&jac),
-                    StabilityMeasure::SpectralRadius => crate::poincare::spectrum(&jac).1,
-                    StabilityMeasure::SmoothRadius => crate::poincare::smooth_radius(&jac),
-                }
+                self.map_measure(&frozen, opts, &x, "spectral radius")?
             }
             None => return Err(NotEvaluable("no swing patterns recorded".into())),
         };
@@ -661,6 +657,16 @@ impl GaitDesign {
                 ineq.push(super::metrics::second_prominence(&fy) - h);
             }
         }
+        if let Some(m) = s.setpoint_stability_margin {
+            // the set-point map's measure counts only once NEC2 does (phase 1 leaves it at 0)
+            let bound = if self.stability {
+                let rho_sp = self.setpoint_measure(&r, &x)?;
+                1.0 - m - rho_sp
+            } else {
+                0.0
+            };
+            ineq.push(bound);
+        }
         let f = match &self.tracking {
             None => COST_SCALE * cycle_cost(&r),
             Some(tr) => {
@@ -699,6 +705,43 @@ impl GaitDesign {
 }
 
 impl GaitDesign {
+    /// The stability measure of the set-point controller's return map at `x`, the controller
+    /// built from this cycle's own samples (continuous set point, the design's gains; its
+    /// path is a smooth fit to the samples, so the design's equal-fraction samples serve).
+    fn setpoint_measure(&self, r: &RunResult, x: &[f64; 4]) -> Result<f64, NotEvaluable> {
+        let cycle: Vec<_> = r.samples.iter().filter(|p| p.step < 2).cloned().collect();
+        let ctrl = Controller::SetPoint(SetPoint::from_nominal(&cycle, self.gains, None));
+        let opts = RunOptions {
+            steps: 2,
+            samples_per_phase: 0,
+            ..self.opts()
+        };
+        self.map_measure(&ctrl, opts, x, "set-point spectral radius")
+    }
+
+    /// The settings' stability measure of `ctrl`'s return map at `x`, from its forward-difference
+    /// Jacobian (relative step 1e-5); `what` names the row in the error.
+    fn map_measure(
+        &self,
+        ctrl: &Controller,
+        opts: RunOptions,
+        x: &[f64; 4],
+        what: &str,
+    ) -> Result<f64, NotEvaluable> {
+        let sim = Simulator::new(&self.dy, ctrl, opts);
+        let mut map = |v: &[f64]| sim.return_map(v);
+        let nopt = NewtonOptions {
+            fd_rel: 1e-5,
+            ..NewtonOptions::default()
+        };
+        let jac = jacobian(&mut map, x, &nopt).map_err(|f| NotEvaluable(format!("{what}: {f}")))?;
+        Ok(match self.settings.stability_measure {
+            StabilityMeasure::Gelfand => spectral_bound(&jac),
+            StabilityMeasure::SpectralRadius => crate::poincare::spectrum(&jac).1,
+            StabilityMeasure::SmoothRadius => crate::poincare::smooth_radius(&jac),
+        })
+    }
+
     /// Bounds of the full design vector z ([`Layout`]); the reduced problem takes the
     /// patterns' part.
     pub fn bounds(&self) -> (Vec<f64>, Vec<f64>) {

@@ -162,9 +162,10 @@ impl Gait {
     }
 
     /// The set-point controller of the gait (thesis §2.4.1): the coordination gait's own
-    /// cycle recorded at 1 kHz as the nominal trajectory, held at `rate_hz`, same gains.
+    /// cycle recorded at 1 kHz as the nominal trajectory, same gains; held at `rate_hz`, or
+    /// continuous (`None`).
     /// `None` if the gait does not complete a cycle.
-    pub fn setpoint_controller(&self, rate_hz: f64) -> Option<SetPoint> {
+    pub fn setpoint_controller(&self, rate_hz: Option<f64>) -> Option<SetPoint> {
         let dy = Dynamics::new(self.model);
         let ctrl = self.coordination_controller();
         let opts = RunOptions {

@@ -20,10 +20,14 @@ use crate::control::Controller;
 use crate::gait::Gait;
 use serde::{Deserialize, Serialize};
 
-/// Default zero-order-hold rate of the set-point controller [Hz]: the rate its nominal
-/// trajectory is recorded at (`Gait::setpoint_controller` records at 1 kHz), the usual servo
-/// rate of a gait-training robot, and the rate the simulator's set-point tests use.
-pub const SETPOINT_RATE_HZ: f64 = 1000.0;
+/// Default zero-order-hold rate of the scenarios' set-point controller [Hz]: none, the set
+/// point is continuous (re-projected onto the nominal path at every evaluation of the vector
+/// field, `NominalSwing::project`), as the coordination controller is and as the thesis's
+/// "at each iteration in the simulation" reads. A rate (e.g. 1000, a gait-training robot's
+/// servo loop and the exported controller's default) holds set point and torque between
+/// samples; held, the set-point map's residual at the gait's fixed point is 1e-3–1e-2 rather
+/// than 1e-5 (docs/RESULTS.md).
+pub const SETPOINT_RATE_HZ: Option<f64> = None;
 
 /// Default integration tolerance of Scenario I (rtol = atol). Chosen by measurement
 /// (docs/scenarios.md, `cargo run --release -p gaitlab-fit --example scenario_tolerance`): on
@@ -82,15 +86,18 @@ fn bad(setting: &'static str, message: impl Into<String>) -> ScenarioError {
 }
 
 /// The two controllers of a gait: coordination (its frozen patterns) and set-point (its own
-/// cycle recorded at 1 kHz as the nominal, held at `setpoint_rate_hz`, same gains).
+/// cycle recorded at 1 kHz as the nominal, held at `setpoint_rate_hz` or continuous, same
+/// gains).
 pub fn controllers(
     gait: &Gait,
-    setpoint_rate_hz: f64,
+    setpoint_rate_hz: Option<f64>,
 ) -> Result<[(ControllerKind, Controller); 2], ScenarioError> {
-    if !(setpoint_rate_hz.is_finite() && setpoint_rate_hz > 0.0) {
+    if let Some(r) = setpoint_rate_hz
+        && !(r.is_finite() && r > 0.0)
+    {
         return Err(bad(
             "setpoint_rate_hz",
-            format!("expected a positive rate, found {setpoint_rate_hz}"),
+            format!("expected a positive rate, found {r}"),
         ));
     }
     let sp = gait
@@ -265,6 +272,11 @@ pub struct GaitInfo {
     pub model: BipedParams,
     pub fixed_point: [f64; 4],
     pub spectral_radius: f64,
+    /// Spectral radius of the set-point controller's return map at the same fixed point (the
+    /// controller the scenario ran: continuous or held), from its forward-difference Jacobian
+    /// (relative step 1e-5); `None` where a map of the differences fails. Above 1 the
+    /// set-point controller drifts off the nominal gait even from its fixed point.
+    pub setpoint_spectral_radius: Option<f64>,
     pub speed_m_s: f64,
     pub cadence_steps_min: f64,
     pub step_length_m: f64,
@@ -277,12 +289,25 @@ pub struct GaitInfo {
 }
 
 impl GaitInfo {
-    pub fn of(g: &Gait) -> Self {
+    /// The gait's record, with the spectral radius of `setpoint`'s return map at its fixed
+    /// point.
+    pub fn of(g: &Gait, setpoint: &Controller) -> Self {
+        let dy = crate::biped::Dynamics::new(g.model);
+        let sim = crate::biped::Simulator::new(&dy, setpoint, g.run_options());
+        let opts = crate::poincare::NewtonOptions {
+            fd_rel: 1e-5,
+            ..Default::default()
+        };
+        let setpoint_spectral_radius =
+            crate::poincare::jacobian(&mut |x: &[f64]| sim.return_map(x), &g.fixed_point, &opts)
+                .ok()
+                .map(|j| crate::poincare::spectrum(&j).1);
         Self {
             provenance: g.provenance.clone(),
             model: g.model,
             fixed_point: g.fixed_point,
             spectral_radius: g.spectral_radius,
+            setpoint_spectral_radius,
             speed_m_s: g.metrics.speed_m_s,
             cadence_steps_min: g.metrics.cadence_steps_min,
             step_length_m: g.metrics.step_length_m,

@@ -37,8 +37,8 @@ pub struct SpeedSettings {
     pub push_off_from_step: usize,
     /// Steady state = the last this many steps (even, so both sides count equally).
     pub steady_steps: usize,
-    /// Zero-order-hold rate of the set-point controller [Hz].
-    pub setpoint_rate_hz: f64,
+    /// Zero-order-hold rate of the set-point controller [Hz]; `None` (null): continuous.
+    pub setpoint_rate_hz: Option<f64>,
     /// Integration tolerance (rtol = atol).
     pub tolerance: f64,
 }
@@ -319,7 +319,8 @@ pub fn run_speed(gait: &Gait, settings: &SpeedSettings) -> Result<SpeedResult, S
         .collect();
     Ok(SpeedResult {
         settings: settings.clone(),
-        gait: GaitInfo::of(gait),
+        // `controllers` returns them in `ControllerKind::ALL` order: set-point second
+        gait: GaitInfo::of(gait, &ctrls[1].1),
         nominal_speed_m_s: nominal,
         fit_note: FIT_NOTE.to_string(),
         fits: ControllerKind::ALL.iter().map(|&k| fit(k, &runs)).collect(),

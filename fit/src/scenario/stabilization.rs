@@ -27,8 +27,8 @@ pub struct StabilizationSettings {
     pub knee_dev_deg: GridAxis,
     /// A run is tolerable when its peak |u| is below this [N m] (thesis: 100).
     pub torque_limit_nm: f64,
-    /// Zero-order-hold rate of the set-point controller [Hz].
-    pub setpoint_rate_hz: f64,
+    /// Zero-order-hold rate of the set-point controller [Hz]; `None` (null): continuous.
+    pub setpoint_rate_hz: Option<f64>,
     /// Integration tolerance (rtol = atol).
     pub tolerance: f64,
 }
@@ -258,7 +258,8 @@ pub fn run_stabilization(
         settings: *settings,
         hip_dev_pct: hip,
         knee_dev_deg: knee,
-        gait: GaitInfo::of(gait),
+        // `controllers` returns them in `ControllerKind::ALL` order: set-point second
+        gait: GaitInfo::of(gait, &ctrls[1].1),
         controllers,
         points,
     })
