@@ -674,14 +674,6 @@ impl<'a> Simulator<'a> {
                         rec.flush_phase(dom, t0, e.t);
                     }
                     Ok(PhaseOut { t: e.t, y: e.y })
-                } else if k == GuardKind::Decoupling {
-                    // the guard also stops a controller that cannot compute a torque at all
-                    // (e.g. a set point without a nominal path): say which
-                    let kind = dom
-                        .eval(&e.y)
-                        .control_error
-                        .map_or(FailureKind::SingularDecoupling, kind_of_control);
-                    Err(fail(kind, e.t))
                 } else {
                     Err(fail(kind_of_guard(k), e.t))
                 }
