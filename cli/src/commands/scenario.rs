@@ -295,6 +295,7 @@ fn stabilization(a: &StabilizationArgs) -> Result<Outcome, Failure> {
             s.grid_points
         );
     }
+    print_setpoint_map(&result.gait, settings.setpoint_rate_hz);
     println!("wrote {}", c.out.join("stabilization.json").display());
     Ok(Outcome::AllOk)
 }
@@ -354,6 +355,22 @@ fn speed(a: &SpeedArgs) -> Result<Outcome, Failure> {
             ),
         }
     }
+    print_setpoint_map(&result.gait, settings.setpoint_rate_hz);
     println!("wrote {}", c.out.join("speed.json").display());
     Ok(Outcome::AllOk)
+}
+
+/// The set-point controller's own return map at the gait's fixed point: above 1 it drifts off
+/// the nominal gait even undeviated, which explains its failures better than any grid point.
+fn print_setpoint_map(gait: &gaitlab_fit::scenario::GaitInfo, rate_hz: Option<f64>) {
+    let how = rate_hz.map_or("continuous".to_string(), |r| format!("held at {r} Hz"));
+    match gait.setpoint_spectral_radius {
+        Some(rho) if rho >= 1.0 => println!(
+            "set-point map ({how}): spectral radius {rho:.3} at the gait's fixed point — unstable, the set-point controller leaves even the undeviated gait"
+        ),
+        Some(rho) => {
+            println!("set-point map ({how}): spectral radius {rho:.3} at the gait's fixed point")
+        }
+        None => println!("set-point map ({how}): its Jacobian could not be evaluated"),
+    }
 }
