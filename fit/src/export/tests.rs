@@ -155,6 +155,11 @@ fn a_bad_controller_file_names_the_field() {
         &|w| w["setpoint"]["assisted"]["samples"] = 3.into(),
         "setpoint.assisted",
     );
+    // sample times that do not increase (the continuous set point's path needs them)
+    check(
+        &|w| w["setpoint"]["unassisted"]["t_s"][1] = w["setpoint"]["unassisted"]["t_s"][0].clone(),
+        "setpoint.unassisted",
+    );
     check(&|w| w["joints"][0]["name"] = "hip".into(), "joints");
     check(&|w| w["torque_limit_nm"] = (-1.0).into(), "torque_limit_nm");
     check(&|w| w["model"]["stiffness_n_m"] = (-1.0).into(), "model");
