@@ -507,6 +507,21 @@ fn the_second_hump_rows_agree_with_the_reported_hump_count() {
     }
 }
 
+/// Scenario I on `g` over one grid (the default settings otherwise).
+fn stabilization_over(
+    g: &gaitlab_fit::gait::Gait,
+    hip: gaitlab_fit::scenario::GridAxis,
+    knee: gaitlab_fit::scenario::GridAxis,
+) -> gaitlab_fit::scenario::stabilization::StabilizationResult {
+    use gaitlab_fit::scenario::stabilization::{StabilizationSettings, run_stabilization};
+    let settings = StabilizationSettings {
+        hip_dev_pct: hip,
+        knee_dev_deg: knee,
+        ..StabilizationSettings::default()
+    };
+    run_stabilization(g, &settings, &|| {}).unwrap()
+}
+
 /// Scenario I along the two axes through the nominal (hip 0 … +50 % at the nominal knee, knee
 /// 0 … +30° at the nominal hip, the default grid's steps): gait (5), gait (4) redesigned with
 /// ρ ≤ 0.8 and a firmer unassisted touchdown, tolerates far larger deviations under the
@@ -514,19 +529,13 @@ fn the_second_hump_rows_agree_with_the_reported_hump_count() {
 /// margin"). The ranges are those of `gaitlab scenario stabilization` on the default grid.
 #[test]
 fn a_wider_stability_margin_widens_the_coordination_basin() {
-    use gaitlab_fit::scenario::stabilization::{StabilizationSettings, run_stabilization};
     use gaitlab_fit::scenario::{ControllerKind, GridAxis};
     let axis = |lo: f64, hi: f64, step: f64| GridAxis { lo, hi, step };
     let ranges = |file: &str| {
         let g = load(&format!("../docs/results/{file}"));
         let along = |hip: GridAxis, knee: GridAxis| {
-            let settings = StabilizationSettings {
-                hip_dev_pct: hip,
-                knee_dev_deg: knee,
-                ..StabilizationSettings::default()
-            };
-            let r = run_stabilization(&g, &settings, &|| {}).unwrap();
-            r.controllers
+            stabilization_over(&g, hip, knee)
+                .controllers
                 .into_iter()
                 .find(|c| c.controller == ControllerKind::Coordination)
                 .unwrap()
@@ -610,20 +619,11 @@ fn the_set_point_map_of_the_gait_designed_for_both_contracts() {
 #[test]
 fn both_controllers_walk_the_gait_designed_for_both() {
     use gaitlab_fit::scenario::speed::{SpeedSettings, run_speed};
-    use gaitlab_fit::scenario::stabilization::{StabilizationSettings, run_stabilization};
     use gaitlab_fit::scenario::{ControllerKind, GridAxis};
     let g = load("../docs/results/stable_both_087_gait.json");
     let axis = |lo: f64, hi: f64, step: f64| GridAxis { lo, hi, step };
-    let along = |hip: GridAxis, knee: GridAxis| {
-        let settings = StabilizationSettings {
-            hip_dev_pct: hip,
-            knee_dev_deg: knee,
-            ..StabilizationSettings::default()
-        };
-        run_stabilization(&g, &settings, &|| {}).unwrap()
-    };
-    let hip = along(axis(0.0, 50.0, 5.0), axis(0.0, 0.0, 3.0));
-    let knee = along(axis(0.0, 0.0, 5.0), axis(0.0, 30.0, 3.0));
+    let hip = stabilization_over(&g, axis(0.0, 50.0, 5.0), axis(0.0, 0.0, 3.0));
+    let knee = stabilization_over(&g, axis(0.0, 0.0, 5.0), axis(0.0, 30.0, 3.0));
     let hi = |r: &gaitlab_fit::scenario::stabilization::StabilizationResult,
               c: ControllerKind,
               of_hip: bool| {

@@ -311,6 +311,20 @@ pub struct NominalSwing {
 }
 
 impl NominalSwing {
+    /// From samples at times `t_s` of `rows` joints, with the smooth path of the continuous
+    /// set point fitted to their positions and velocities (none if the times do not increase
+    /// or there are fewer than two samples).
+    pub fn new(
+        t_s: &[f64],
+        q: Vec<[f64; 2]>,
+        v: Vec<[f64; 2]>,
+        a: Vec<[f64; 2]>,
+        rows: usize,
+    ) -> Self {
+        let path = path::SmoothPath::fit(t_s, &q, &v, rows).map(Box::new);
+        Self { q, v, a, path }
+    }
+
     /// The set point S_d* (eq. 59) for (q_c, q̇_c): from `from` (this swing's last set point,
     /// 0 at its start), walk forward along the path while the distance
     /// |q_c − Q_d|² + τ²|q̇_c − V_d|² falls, and stop at the first point where it no longer
@@ -356,7 +370,9 @@ impl NominalSwing {
     /// the two branches of a joint that turns back apart (they pass the same positions with
     /// opposite velocities). `None` without a path.
     pub fn project(&self, qc: &[f64; 2], qcd: &[f64; 2], tau_s: f64) -> Option<[[f64; 2]; 3]> {
-        self.path.as_ref().map(|p| p.nearest(qc, qcd, tau_s))
+        self.path
+            .as_ref()
+            .map(|p| p.nearest(&self.q, &self.v, qc, qcd, tau_s))
     }
 }
 
@@ -418,21 +434,19 @@ impl SetPoint {
                     [s.phid_unassisted_rad_s - s.phid_thigh_rad_s, 0.0]
                 }
             };
-            let mut n = NominalSwing::default();
-            let mut t = Vec::new();
+            let (mut t, mut q, mut v, mut acc) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
             for k in 1..s.len().saturating_sub(1) {
                 t.push(s[k].t_s);
                 let dt = s[k + 1].t_s - s[k - 1].t_s;
                 let (a, b) = (qcd(s[k + 1]), qcd(s[k - 1]));
-                n.q.push(qc(s[k]));
-                n.v.push(qcd(s[k]));
-                n.a.push([(a[0] - b[0]) / dt, (a[1] - b[1]) / dt]);
+                q.push(qc(s[k]));
+                v.push(qcd(s[k]));
+                acc.push([(a[0] - b[0]) / dt, (a[1] - b[1]) / dt]);
             }
-            // fitted to the kept points only, as a loaded export is, so that both give the
-            // same controller (the path reaches the dropped end points by extrapolation)
-            n.path =
-                path::SmoothPath::fit(&t, &n.q, &n.v, if assisted { 2 } else { 1 }).map(Box::new);
-            n
+            // the path is fitted to the kept points only, as a loaded export's is, so that
+            // both give the same controller (it reaches the dropped end points by
+            // extrapolation)
+            NominalSwing::new(&t, q, v, acc, if assisted { 2 } else { 1 })
         };
         SetPoint {
             assisted: mk(PhaseName::AS, true),

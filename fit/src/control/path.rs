@@ -20,7 +20,8 @@ pub const DEGREE: usize = 36;
 
 /// A swing's nominal path q_c(t) over its samples' span [t0, t1], extended by one sample
 /// interval at each end (the swing's own first and last instants, which a table of central
-/// differences drops), with its samples for the coarse search.
+/// differences drops). The samples themselves stay with their owner ([`super::NominalSwing`]),
+/// which passes them to [`SmoothPath::nearest`] for the coarse search.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SmoothPath {
     t0: f64,
@@ -31,9 +32,8 @@ pub struct SmoothPath {
     /// Chebyshev coefficients per joint.
     coef: [Vec<f64>; 2],
     n: usize,
+    /// The sample times the path was fitted at.
     t: Vec<f64>,
-    q: Vec<[f64; 2]>,
-    v: Vec<[f64; 2]>,
 }
 
 /// T_k(x) and its first three derivatives in x, k = 0..=deg.
@@ -94,8 +94,6 @@ impl SmoothPath {
             coef,
             n,
             t: t.to_vec(),
-            q: q.to_vec(),
-            v: v.to_vec(),
         })
     }
 
@@ -120,9 +118,18 @@ impl SmoothPath {
     }
 
     /// The set point (Q_d, V_d, A_d) nearest to (q_c, q̇_c) in |q_c − Q|² + τ²|q̇_c − V|²:
-    /// the nearest sample by a scan of the whole swing, then Newton on the distance's
-    /// derivative in t between that sample's neighbours.
-    pub fn nearest(&self, qc: &[f64; 2], qcd: &[f64; 2], tau_s: f64) -> [[f64; 2]; 3] {
+    /// the nearest of the samples `q`, `v` (those the path was fitted to) by a scan of the
+    /// whole swing, then Newton on the distance's derivative in t between that sample's
+    /// neighbours.
+    pub fn nearest(
+        &self,
+        q: &[[f64; 2]],
+        v: &[[f64; 2]],
+        qc: &[f64; 2],
+        qcd: &[f64; 2],
+        tau_s: f64,
+    ) -> [[f64; 2]; 3] {
+        debug_assert!(q.len() == self.t.len() && v.len() == self.t.len());
         let n = self.n;
         let tau2 = tau_s * tau_s;
         let dist = |q: &[f64; 2], v: &[f64; 2]| -> f64 {
@@ -131,8 +138,8 @@ impl SmoothPath {
                 .sum()
         };
         let (mut k_best, mut d_best) = (0, f64::INFINITY);
-        for k in 0..self.t.len() {
-            let d = dist(&self.q[k], &self.v[k]);
+        for (k, (qk, vk)) in q.iter().zip(v).enumerate() {
+            let d = dist(qk, vk);
             if d < d_best {
                 (k_best, d_best) = (k, d);
             }
@@ -215,21 +222,22 @@ mod tests {
         let q: Vec<[f64; 2]> = t.iter().map(|&t| [(w * t).sin(), 0.0]).collect();
         let v: Vec<[f64; 2]> = t.iter().map(|&t| [w * (w * t).cos(), 0.0]).collect();
         let p = SmoothPath::fit(&t, &q, &v, 1).unwrap();
+        let nearest = |x: &[f64; 2], xd: &[f64; 2]| p.nearest(&q, &v, x, xd, 0.2);
         // on the path between samples: the set point is the state itself
         let tt = 0.31234;
         let [q0, v0, ..] = p.eval(tt);
-        let [sq, sv, sa] = p.nearest(&q0, &v0, 0.2);
+        let [sq, sv, sa] = nearest(&q0, &v0);
         assert!((sq[0] - q0[0]).abs() < 1e-12 && (sv[0] - v0[0]).abs() < 1e-10);
         assert!((sa[0] + w * w * (w * tt).sin()).abs() < 1e-6);
         // the turning point's two branches (t = 0.2 and 0.3 pass the same position) stay apart
-        let up = p.nearest(&[(w * 0.2).sin(), 0.0], &[w * (w * 0.2).cos(), 0.0], 0.2);
-        let down = p.nearest(&[(w * 0.3).sin(), 0.0], &[w * (w * 0.3).cos(), 0.0], 0.2);
+        let up = nearest(&[(w * 0.2).sin(), 0.0], &[w * (w * 0.2).cos(), 0.0]);
+        let down = nearest(&[(w * 0.3).sin(), 0.0], &[w * (w * 0.3).cos(), 0.0]);
         assert!(up[1][0] > 0.0 && down[1][0] < 0.0);
         // off the path, a small change of the state moves the set point by a small amount
         // (no jump to a sample): the centred difference quotient is finite and consistent
         let x = [(w * tt).sin() + 0.01, 0.0];
         let xd = [w * (w * tt).cos(), 0.0];
-        let d = |h: f64| p.nearest(&[x[0] + h, 0.0], &xd, 0.2)[0][0];
+        let d = |h: f64| nearest(&[x[0] + h, 0.0], &xd)[0][0];
         let (g1, g2) = ((d(1e-5) - d(-1e-5)) / 2e-5, (d(1e-6) - d(-1e-6)) / 2e-6);
         assert!((g1 - g2).abs() < 1e-4 * g1.abs().max(1.0), "{g1} vs {g2}");
     }

@@ -14,7 +14,6 @@
 
 use crate::biped::{BipedParams, Dynamics, PhaseName, RunOptions, Sample, Simulator};
 use crate::control::bezier::MAX_DEGREE;
-use crate::control::path::SmoothPath;
 use crate::control::{Controller, Coordination, Gains, NominalSwing, SetPoint, SwingPattern};
 use crate::gait::Gait;
 use serde::{Deserialize, Serialize};
@@ -715,13 +714,13 @@ pub fn to_controllers(f: &ControllerFile, path: &str) -> Result<LoadedController
                 .map(|r| [r[0], if cols > 1 { r[1] } else { 0.0 }])
                 .collect::<Vec<[f64; 2]>>()
         };
-        let (q, v) = (pad(&n.position_rad), pad(&n.velocity_rad_s));
-        Ok(NominalSwing {
-            path: SmoothPath::fit(&n.t_s, &q, &v, cols).map(Box::new),
-            q,
-            v,
-            a: pad(&n.acceleration_rad_s2),
-        })
+        Ok(NominalSwing::new(
+            &n.t_s,
+            pad(&n.position_rad),
+            pad(&n.velocity_rad_s),
+            pad(&n.acceleration_rad_s2),
+            cols,
+        ))
     };
     let setpoint = SetPoint {
         assisted: nominal(&sp.assisted, "setpoint.assisted", &JOINT_NAMES[..2])?,

@@ -289,19 +289,23 @@ pub struct GaitInfo {
 }
 
 impl GaitInfo {
-    /// The gait's record, with the spectral radius of `setpoint`'s return map at its fixed
-    /// point.
-    pub fn of(g: &Gait, setpoint: &Controller) -> Self {
+    /// The gait's record, with the spectral radius of the return map of the set-point
+    /// controller among `controllers` (those [`controllers`] gives) at its fixed point.
+    pub fn of(g: &Gait, controllers: &[(ControllerKind, Controller)]) -> Self {
         let dy = crate::biped::Dynamics::new(g.model);
-        let sim = crate::biped::Simulator::new(&dy, setpoint, g.run_options());
         let opts = crate::poincare::NewtonOptions {
             fd_rel: 1e-5,
             ..Default::default()
         };
-        let setpoint_spectral_radius =
-            crate::poincare::jacobian(&mut |x: &[f64]| sim.return_map(x), &g.fixed_point, &opts)
-                .ok()
-                .map(|j| crate::poincare::spectrum(&j).1);
+        let setpoint_spectral_radius = controllers
+            .iter()
+            .find(|(kind, _)| *kind == ControllerKind::Setpoint)
+            .and_then(|(_, ctrl)| {
+                let sim = crate::biped::Simulator::new(&dy, ctrl, g.run_options());
+                let map = &mut |x: &[f64]| sim.return_map(x);
+                crate::poincare::jacobian(map, &g.fixed_point, &opts).ok()
+            })
+            .map(|j| crate::poincare::spectrum(&j).1);
         Self {
             provenance: g.provenance.clone(),
             model: g.model,

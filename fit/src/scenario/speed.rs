@@ -319,8 +319,7 @@ pub fn run_speed(gait: &Gait, settings: &SpeedSettings) -> Result<SpeedResult, S
         .collect();
     Ok(SpeedResult {
         settings: settings.clone(),
-        // `controllers` returns them in `ControllerKind::ALL` order: set-point second
-        gait: GaitInfo::of(gait, &ctrls[1].1),
+        gait: GaitInfo::of(gait, &ctrls),
         nominal_speed_m_s: nominal,
         fit_note: FIT_NOTE.to_string(),
         fits: ControllerKind::ALL.iter().map(|&k| fit(k, &runs)).collect(),

@@ -258,8 +258,7 @@ pub fn run_stabilization(
         settings: *settings,
         hip_dev_pct: hip,
         knee_dev_deg: knee,
-        // `controllers` returns them in `ControllerKind::ALL` order: set-point second
-        gait: GaitInfo::of(gait, &ctrls[1].1),
+        gait: GaitInfo::of(gait, &ctrls),
         controllers,
         points,
     })
