@@ -85,3 +85,29 @@ fn setpoint_steps(bencher: divan::Bencher, rate_hz: Option<f64>) {
             )
         });
 }
+
+/// Gait (3) of docs/RESULTS.md (docs/results/stable_compliant_0865_gait.json), loaded once.
+fn gait3() -> &'static Gait {
+    static G: OnceLock<Gait> = OnceLock::new();
+    G.get_or_init(|| {
+        let p = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("../docs/results/stable_compliant_0865_gait.json");
+        Gait::load(&p).expect("gait (3) loads")
+    })
+}
+
+/// One return map (a gait cycle) of gait (3) from its fixed point under each controller: the
+/// coordination controller, the continuous set point and the set point held at 1 kHz.
+#[divan::bench(args = ["coordination", "setpoint continuous", "setpoint held 1 kHz"], sample_count = 10)]
+fn return_map_gait3(bencher: divan::Bencher, which: &str) {
+    use gaitlab_fit::control::Controller;
+    let g = gait3();
+    let dy = Dynamics::new(g.model);
+    let ctrl = match which {
+        "coordination" => g.coordination_controller(),
+        "setpoint continuous" => Controller::SetPoint(g.setpoint_controller(None).unwrap()),
+        _ => Controller::SetPoint(g.setpoint_controller(Some(1000.0)).unwrap()),
+    };
+    let sim = gaitlab_fit::biped::Simulator::new(&dy, &ctrl, g.run_options());
+    bencher.bench(|| sim.return_map(divan::black_box(&g.fixed_point)).unwrap());
+}

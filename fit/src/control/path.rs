@@ -6,8 +6,9 @@
 //! and the integrator's error control resolves every kink of it. Holding the nearest sample
 //! makes the field jump; interpolating between samples (linearly, or by quintics that match
 //! position, velocity and acceleration at both ends) leaves a jump in some derivative at
-//! every sample, and a return map then took 107–349 ms against 3.4 ms for the coordination
-//! controller (gait (3), 1 ms samples). One series of degree [`DEGREE`] over the swing is C^∞,
+//! every sample, and a return map then took 107–349 ms against 25.5 ms with the series and
+//! 4.1 ms for the coordination controller (gait (3), 1 ms samples; `cargo bench -p
+//! gaitlab-fit --bench scenario -- return_map`). One series of degree [`DEGREE`] over the swing is C^∞,
 //! and it fits the recorded positions to 1e-13 rad and velocities to 1e-11 rad/s on gait (3)
 //! (its accelerations are then better than the samples' central differences).
 
