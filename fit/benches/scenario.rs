@@ -2,7 +2,9 @@
 //! grid (31 × 31 deviations × 2 controllers × 50 steps) and the default Scenario II sweep
 //! (11 impulses × 2 controllers × 50 steps), on the reference gait G3 (research/biped-spike.md,
 //! prototype contact rules), on rayon's global pool (all cores), plus one surviving 50-step
-//! coordination run (the per-point cost when a gait's whole grid survives).
+//! coordination run (the per-point cost when a gait's whole grid survives); and the same on
+//! gait (6) of docs/RESULTS.md, the gait both controllers walk, with a grid whose every run
+//! walks 50 steps.
 
 use gaitlab_fit::biped::Dynamics;
 use gaitlab_fit::gait::{Gait, reference_gait};
@@ -86,14 +88,82 @@ fn setpoint_steps(bencher: divan::Bencher, rate_hz: Option<f64>) {
         });
 }
 
+/// A gait recorded in docs/results/, loaded from the file.
+fn recorded(name: &str) -> Gait {
+    let p = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../docs/results")
+        .join(name);
+    Gait::load(&p).unwrap_or_else(|e| panic!("{name} loads: {e}"))
+}
+
 /// Gait (3) of docs/RESULTS.md (docs/results/stable_compliant_0865_gait.json), loaded once.
 fn gait3() -> &'static Gait {
     static G: OnceLock<Gait> = OnceLock::new();
-    G.get_or_init(|| {
-        let p = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
-            .join("../docs/results/stable_compliant_0865_gait.json");
-        Gait::load(&p).expect("gait (3) loads")
-    })
+    G.get_or_init(|| recorded("stable_compliant_0865_gait.json"))
+}
+
+/// Gait (6) of docs/RESULTS.md (docs/results/stable_both_087_gait.json), the gait both
+/// controllers walk, loaded once.
+fn gait6() -> &'static Gait {
+    static G: OnceLock<Gait> = OnceLock::new();
+    G.get_or_init(|| recorded("stable_both_087_gait.json"))
+}
+
+/// The full default Scenario I grid on gait (6), where 182 coordination and 75 set-point
+/// runs walk all 50 steps (the CLI's run, without its figures).
+#[divan::bench(sample_count = 3)]
+fn gait6_stabilization_full_default_grid() {
+    let s = StabilizationSettings::default();
+    let r = run_stabilization(divan::black_box(gait6()), &s, &|| {}).unwrap();
+    assert_eq!(r.points.len(), 2 * 31 * 31);
+}
+
+/// A grid whose every point survives, measured rather than estimated: 31 × 31 runs of 50
+/// steps per controller, each from gait (6)'s nominal state (every deviated run of the real
+/// grid fails sooner or walks the same 50 steps), on rayon's global pool as the scenario runs.
+#[divan::bench(sample_count = 1)]
+fn gait6_every_point_surviving_grid() {
+    use gaitlab_fit::control::Controller;
+    use rayon::prelude::*;
+    let g = gait6();
+    let dy = Dynamics::new(g.model);
+    let ctrls = [
+        (ControllerKind::Coordination, g.coordination_controller()),
+        (
+            ControllerKind::Setpoint,
+            Controller::SetPoint(g.setpoint_controller(None).unwrap()),
+        ),
+    ];
+    let s = StabilizationSettings::default();
+    let walked: usize = (0..2 * 31 * 31)
+        .into_par_iter()
+        .map(|i| {
+            let (kind, ctrl) = &ctrls[i % 2];
+            run_point(g, &dy, *kind, ctrl, &s, divan::black_box(0.0), 0.0).steps_completed
+        })
+        .sum();
+    assert_eq!(walked, 2 * 31 * 31 * 50);
+}
+
+/// One 50-step Scenario I run from gait (6)'s nominal state under each controller: the cost
+/// of a grid point that survives, so 961 of each bound a grid whose every point survives.
+#[divan::bench(args = ["coordination", "setpoint continuous"], sample_count = 10)]
+fn gait6_surviving_point(bencher: divan::Bencher, which: &str) {
+    use gaitlab_fit::control::Controller;
+    let g = gait6();
+    let dy = Dynamics::new(g.model);
+    let (kind, ctrl) = match which {
+        "coordination" => (ControllerKind::Coordination, g.coordination_controller()),
+        _ => (
+            ControllerKind::Setpoint,
+            Controller::SetPoint(g.setpoint_controller(None).unwrap()),
+        ),
+    };
+    let s = StabilizationSettings::default();
+    bencher.bench(|| {
+        let p = run_point(g, &dy, kind, &ctrl, &s, divan::black_box(0.0), 0.0);
+        assert!(p.survived && p.steps_completed == 50);
+    });
 }
 
 /// One return map (a gait cycle) of gait (3) from its fixed point under each controller: the
