@@ -30,7 +30,7 @@ const MAX_BLOCKS: usize = 64;
 const MIN_BLOCK: usize = 16;
 
 /// Newton on the distance along the path stops once its step is below this fraction of the
-/// swing's duration (4e-10 s on a 0.4 s swing, 1e-6 of the 1 ms sample interval). It
+/// swing's duration (4e-10 s on a 0.4 s swing, under 1e-6 of the 1 ms sample interval). It
 /// converges quadratically from the nearest sample, so the point is then exact to round-off,
 /// and the last step is applied by Taylor expansion rather than by another evaluation.
 const NEWTON_STEP_TOL: f64 = 1e-9;
