@@ -703,3 +703,100 @@ fn both_controllers_walk_the_gait_designed_for_both() {
     assert!((cadence + 0.39).abs() < 0.02, "Δcadence {cadence}");
     assert!((step - 0.0126).abs() < 5e-4, "Δstep {step}");
 }
+
+/// Scenario I's deviation at AL, by hand: at a hip deviation of −100 % the straight assisted
+/// leg lies along the unassisted leg (q3 = φ_thigh − φ_U = 0), so with the hip point fixed its
+/// foot is l0 from the hip along that leg, whose own toe is r_U from it on the ground: the
+/// assisted foot is (l0 − r_U)·cos φ_U below the ground. Gait (6)'s AL state has the
+/// unassisted spring compressed (r_U < l0), so that deviation scuffs at t = 0 by default and,
+/// with `start_below_ground = pass_through`, is simulated instead; along the hip axis the runs
+/// that survive then reach below the nominal — coordination [−55, +50] %, set point
+/// [−10, +20] % (the thesis: [−100, +50] % and [−10, +35] %) — while the tolerable ranges
+/// stay [0, +30] % and [0, +20] %: every negative deviation needs more than 100 N m at the
+/// assisted hip (106 N m at −5 %, docs/RESULTS.md).
+#[test]
+fn a_deviated_foot_below_the_ground_scuffs_or_passes_through() {
+    use gaitlab_fit::biped::{
+        Dynamics, FailureKind, RunOptions, Simulator, StartBelowGround, deviate,
+    };
+    use gaitlab_fit::scenario::stabilization::{StabilizationSettings, run_stabilization};
+    use gaitlab_fit::scenario::{ControllerKind, GridAxis};
+    let g = load("../docs/results/stable_both_087_gait.json");
+    let dy = Dynamics::new(g.model);
+    // the AL state from the section: hip at (x, y) above the unassisted toe at 0
+    let [x, y, ..] = g.fixed_point;
+    let l0 = g.model.rest_length_m;
+    let (r_u, phi_u) = (x.hypot(y), x.atan2(y));
+    assert!(
+        r_u < l0 - 1e-3,
+        "the unassisted spring is compressed at AL: {r_u}"
+    );
+    // the straight assisted leg behind the hip with its foot on the ground
+    let phi_a = -(l0 * l0 - y * y).sqrt().atan2(y);
+    let qa = [x, y, phi_a, phi_a];
+    assert!(dy.assisted_foot(&qa).0[1].abs() < 1e-12);
+    let q = deviate(&qa, phi_u, -100.0, 0.0);
+    assert!((q[2] - phi_u).abs() < 1e-15 && (q[3] - phi_u).abs() < 1e-15);
+    let depth = (l0 - r_u) * phi_u.cos();
+    assert!(
+        (dy.assisted_foot(&q).0[1] + depth).abs() < 1e-12,
+        "{} vs {}",
+        dy.assisted_foot(&q).0[1],
+        -depth
+    );
+    // the run: a toe scuff at t = 0, or 50 steps walked
+    let ctrl = g.coordination_controller();
+    let opts = |b| RunOptions {
+        steps: 50,
+        tolerance: 1e-8,
+        hip_deviation_pct: -10.0,
+        contact_checks: g.contact_checks,
+        start_below_ground: b,
+        ..RunOptions::default()
+    };
+    let r = Simulator::new(&dy, &ctrl, opts(StartBelowGround::Scuff)).run(&g.fixed_point);
+    let f = r.failure.unwrap();
+    assert_eq!(
+        (f.kind, f.step, f.t_s),
+        (FailureKind::ToeScuff, 0, 0.0),
+        "{f}"
+    );
+    let r = Simulator::new(&dy, &ctrl, opts(StartBelowGround::PassThrough)).run(&g.fixed_point);
+    assert!(
+        r.failure.is_none() && r.steps.len() == 50,
+        "{:?}",
+        r.failure
+    );
+    // the hip axis of Scenario I with the foot passing through
+    let settings = StabilizationSettings {
+        hip_dev_pct: GridAxis {
+            lo: -100.0,
+            hi: 50.0,
+            step: 5.0,
+        },
+        knee_dev_deg: GridAxis {
+            lo: 0.0,
+            hi: 0.0,
+            step: 3.0,
+        },
+        start_below_ground: StartBelowGround::PassThrough,
+        ..StabilizationSettings::default()
+    };
+    let res = run_stabilization(&g, &settings, &|| {}).unwrap();
+    let ranges = |c: ControllerKind| {
+        let s = res.controllers.iter().find(|s| s.controller == c).unwrap();
+        let (a, b) = (
+            s.survived_hip_range_pct.unwrap(),
+            s.tolerable_hip_range_pct.unwrap(),
+        );
+        ([a.lo, a.hi], [b.lo, b.hi])
+    };
+    assert_eq!(
+        ranges(ControllerKind::Coordination),
+        ([-55.0, 50.0], [0.0, 30.0])
+    );
+    assert_eq!(
+        ranges(ControllerKind::Setpoint),
+        ([-10.0, 20.0], [0.0, 20.0])
+    );
+}

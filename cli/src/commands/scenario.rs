@@ -6,6 +6,7 @@
 use super::{Failure, Outcome};
 use crate::atomic;
 use crate::figures::{self, Figure};
+use gaitlab_fit::biped::StartBelowGround;
 use gaitlab_fit::gait::Gait;
 use gaitlab_fit::scenario::speed::{SpeedSettings, run_speed};
 use gaitlab_fit::scenario::stabilization::{StabilizationSettings, run_stabilization};
@@ -70,6 +71,28 @@ pub struct StabilizationArgs {
     /// Integration tolerance (rtol = atol).
     #[arg(long, default_value_t = STABILIZATION_TOLERANCE)]
     pub tolerance: f64,
+    /// A deviation that puts the assisted foot below the ground at AL: a toe scuff at
+    /// t = 0, or a foot that passes up through the ground (the thesis's negative hip range
+    /// needs it; docs/scenarios.md).
+    #[arg(long, value_enum, default_value = "scuff")]
+    pub start_below_ground: BelowGround,
+}
+
+/// `--start-below-ground`, named as stabilization.json's `settings.start_below_ground`.
+#[derive(Clone, Copy, clap::ValueEnum)]
+pub enum BelowGround {
+    Scuff,
+    #[value(name = "pass_through")]
+    PassThrough,
+}
+
+impl From<BelowGround> for StartBelowGround {
+    fn from(b: BelowGround) -> Self {
+        match b {
+            BelowGround::Scuff => StartBelowGround::Scuff,
+            BelowGround::PassThrough => StartBelowGround::PassThrough,
+        }
+    }
 }
 
 #[derive(clap::Args)]
@@ -247,6 +270,7 @@ fn stabilization(a: &StabilizationArgs) -> Result<Outcome, Failure> {
         torque_limit_nm: a.torque_limit_nm,
         setpoint_rate_hz: c.setpoint_rate_hz,
         tolerance: a.tolerance,
+        start_below_ground: a.start_below_ground.into(),
     };
     let files: Vec<String> = gaitlab_fit::scenario::ControllerKind::ALL
         .iter()

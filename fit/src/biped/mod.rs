@@ -11,6 +11,6 @@ pub mod sim;
 pub use dynamics::{Dynamics, Factor, Mode, NQ, Terms, Toes};
 pub use params::{BipedParams, ParamsError, TouchdownModel};
 pub use sim::{
-    Failure, FailureKind, PhaseName, RunOptions, RunResult, Sample, Simulator, StepRecord,
-    Touchdown,
+    Failure, FailureKind, PhaseName, RunOptions, RunResult, Sample, Simulator, StartBelowGround,
+    StepRecord, Touchdown, deviate,
 };

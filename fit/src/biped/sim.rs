@@ -34,6 +34,33 @@ pub enum PhaseName {
 /// [body-weight seconds] (docs/MODEL.md, "Touchdown").
 pub const COMPLIANT_SLIP_BW_S: f64 = 0.002;
 
+/// What the first swing does when a deviation at AL puts its foot below the ground.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum StartBelowGround {
+    /// A toe scuff at t = 0: a foot cannot start inside the ground (default).
+    #[default]
+    Scuff,
+    /// The foot passes up through the ground, as a swing foot with no ground contact would;
+    /// its touchdown is watched once it has risen above the ground (the touchdown guard
+    /// needs a positive height before it can fall through zero). The thesis's Figure 10
+    /// needs this: its coordination range reaches a hip deviation of −100 %, which puts the
+    /// straight assisted leg along the unassisted one and, the leg being longer than that
+    /// one is compressed, its foot below the ground (docs/scenarios.md).
+    PassThrough,
+}
+
+/// The first AS configuration with Scenario I's deviation (thesis §2.4.2): the assisted hip
+/// q3 = φ_thigh − φ_U scaled by (1 + hip_pct/100), the knee q4 = φ_shank − φ_thigh shifted
+/// by knee_deg; the hip point stays where it is.
+pub fn deviate(qa: &[f64; NQ], phi_u: f64, hip_pct: f64, knee_deg: f64) -> [f64; NQ] {
+    let mut q = *qa;
+    let (hip, knee) = (qa[2] - phi_u, qa[3] - qa[2]);
+    q[2] = phi_u + hip * (1.0 + hip_pct / 100.0);
+    q[3] = q[2] + knee + knee_deg.to_radians();
+    q
+}
+
 /// Options of one run.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -66,6 +93,9 @@ pub struct RunOptions {
     /// (r̈ > 0). Falls, flight in single stance, grazing, timeouts and singular decoupling
     /// are failures either way.
     pub contact_checks: bool,
+    /// A first assisted swing whose deviated foot starts below the ground: a toe scuff at
+    /// t = 0, or let it pass through ([`StartBelowGround`]).
+    pub start_below_ground: StartBelowGround,
 }
 
 impl RunOptions {
@@ -92,6 +122,7 @@ impl Default for RunOptions {
             push_off_from_step: 0,
             phase_timeout_s: 3.0,
             contact_checks: true,
+            start_below_ground: StartBelowGround::Scuff,
         }
     }
 }
@@ -758,11 +789,15 @@ impl<'a> Simulator<'a> {
                     .terms(Mode::DoubleStance, &toes, &q, &qd)
                     .stance_u
                     .map_or(0.0, |l| l.phi);
-                let hip = qa[2] - phi_u;
-                let knee = qa[3] - qa[2];
-                qa[2] = phi_u + hip * (1.0 + self.opts.hip_deviation_pct / 100.0);
-                qa[3] = qa[2] + knee + self.opts.knee_deviation_deg.to_radians();
-                if self.dy.assisted_foot(&qa).0[1] < -1e-12 {
+                qa = deviate(
+                    &qa,
+                    phi_u,
+                    self.opts.hip_deviation_pct,
+                    self.opts.knee_deviation_deg,
+                );
+                if self.dy.assisted_foot(&qa).0[1] < -1e-12
+                    && self.opts.start_below_ground == StartBelowGround::Scuff
+                {
                     return Err(Failure {
                         kind: FailureKind::ToeScuff,
                         step,

@@ -9,7 +9,7 @@ use super::{
     ControllerKind, GaitInfo, GridAxis, RunPeaks, SETPOINT_RATE_HZ, STABILIZATION_TOLERANCE,
     ScenarioError, ValueRange, controllers, range_containing_zero, run_peaks,
 };
-use crate::biped::{Dynamics, RunOptions, Simulator};
+use crate::biped::{Dynamics, RunOptions, Simulator, StartBelowGround};
 use crate::control::Controller;
 use crate::gait::Gait;
 use rayon::prelude::*;
@@ -31,6 +31,10 @@ pub struct StabilizationSettings {
     pub setpoint_rate_hz: Option<f64>,
     /// Integration tolerance (rtol = atol).
     pub tolerance: f64,
+    /// A deviation that puts the assisted foot below the ground at AL: a toe scuff at t = 0
+    /// (`scuff`, the default) or a foot that passes up through the ground (`pass_through`,
+    /// which the thesis's negative hip range needs).
+    pub start_below_ground: StartBelowGround,
 }
 
 impl Default for StabilizationSettings {
@@ -52,6 +56,7 @@ impl Default for StabilizationSettings {
             torque_limit_nm: 100.0,
             setpoint_rate_hz: SETPOINT_RATE_HZ,
             tolerance: STABILIZATION_TOLERANCE,
+            start_below_ground: StartBelowGround::Scuff,
         }
     }
 }
@@ -137,6 +142,7 @@ pub fn run_point(
         knee_deviation_deg: knee_dev_deg,
         push_off_bw_s: 0.0,
         contact_checks: gait.contact_checks,
+        start_below_ground: s.start_below_ground,
         ..RunOptions::default()
     };
     let r = Simulator::new(dy, ctrl, opts).run(&gait.fixed_point);
