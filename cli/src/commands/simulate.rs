@@ -6,6 +6,7 @@
 //! model's sagittal (x, y) becomes (x, 0, y), the assisted leg drawn 0.1 m to the side), a
 //! `/biped/state` channel with every sample's fields for plots, and `/biped/steps`.
 
+use super::scenario::BelowGround;
 use super::{Failure, Outcome};
 use crate::atomic;
 use crate::tables::Table;
@@ -43,6 +44,10 @@ pub struct SimulateArgs {
     /// Deviation of the assisted knee at AL, degrees.
     #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
     pub perturb_knee_deg: f64,
+    /// A deviated assisted foot that starts below the ground: a toe scuff at t = 0, or let it
+    /// pass up through the ground (as `gaitlab scenario stabilization --start-below-ground`).
+    #[arg(long, value_enum, default_value = "scuff")]
+    pub start_below_ground: BelowGround,
     /// Push-off impulse at UL along the unassisted leg, body-weight seconds.
     #[arg(long, default_value_t = 0.0)]
     pub impulse_bw_s: f64,
@@ -125,6 +130,7 @@ fn spec(a: &SimulateArgs) -> Result<(SimulationSpec, Option<SetPoint>), Failure>
         push_off_bw_s: a.impulse_bw_s,
         push_off_from_step: a.impulse_from_step,
         contact_checks,
+        start_below_ground: a.start_below_ground.into(),
         ..RunOptions::default()
     };
     let mut s = SimulationSpec {
