@@ -44,9 +44,9 @@ pub enum StartBelowGround {
     /// The foot passes up through the ground, as a swing foot with no ground contact would;
     /// its touchdown is watched once it has risen above the ground (the touchdown guard
     /// needs a positive height before it can fall through zero). The thesis's Figure 10
-    /// needs this: its coordination range reaches a hip deviation of −100 %, which puts the
-    /// straight assisted leg along the unassisted one and, the leg being longer than that
-    /// one is compressed, its foot below the ground (docs/scenarios.md).
+    /// needs this: its coordination range reaches a hip deviation of −100 %, which lays the
+    /// straight assisted leg (l0) along the unassisted one (compressed to r_U < l0), so its
+    /// foot starts (l0 − r_U)·cos φ_U below the ground (docs/scenarios.md).
     PassThrough,
 }
 
