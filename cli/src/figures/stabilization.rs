@@ -6,6 +6,7 @@
 
 use super::Figure;
 use super::style::{self, DrawResult};
+use gaitlab_fit::biped::StartBelowGround;
 use gaitlab_fit::scenario::ControllerKind;
 use gaitlab_fit::scenario::stabilization::StabilizationResult;
 use plotters::prelude::*;
@@ -95,11 +96,15 @@ fn map(r: &StabilizationResult, c: ControllerKind, scale: (f64, f64)) -> DrawRes
         "Thesis Fig. 10: peak |u| (N·m, largest of the three joints, over {} steps) after deviating the assisted \
          hip (% of its nominal angle, y) and knee (deg, x) at AL. Grey: the run failed; ×: it survived but its peak \
          |u| reached the {:.0} N·m limit; plain colour: tolerable. Ring: the nominal point. Tolerable hip range at \
-         nominal knee {}, knee range at nominal hip {}.",
+         nominal knee {}, knee range at nominal hip {}. A deviation that puts the foot below the ground {}.",
         s.steps,
         s.torque_limit_nm,
         range_text(hip, "%"),
         range_text(knee, "deg"),
+        match s.start_below_ground {
+            StartBelowGround::Scuff => "fails at t = 0 (a toe scuff)",
+            StartBelowGround::PassThrough => "lets the foot pass up through the ground",
+        },
     );
     let (hs, ks) = (s.hip_dev_pct.step, s.knee_dev_deg.step);
     let x = (
