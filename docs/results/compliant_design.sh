@@ -90,7 +90,9 @@ done
 stage "7_touchdown_0.15" "${g4}stability_measure = \"smooth_radius\"\nstability_margin = 0.2\nmin_touchdown_speed_m_s = 0.15\n" STAB=1 ITER=60
 fi
 if [[ -z ${ONLY:-} || ${ONLY} == 8 ]]; then
-# stage 8 starts from the recorded gait (3): both controllers' maps bounded
+# stage 8 starts from the recorded gait (3): both controllers' maps bounded. It made gait (6)
+# (stable_both_087_gait.json) at 30a9fea; since the set point's faster projection (0f36f63)
+# it ends on the nearby gait (6') of docs/RESULTS.md, the set-point row having moved by ~1e-13
 from=docs/results/stable_compliant_0865_gait.json
 g3="max_torque_nm = 100.0\ncompliant_impulse_margin = 0.001\nstability_measure = \"smooth_radius\"\n"
 stage "8_both_0" "${g3}speed_m_s = 0.865\nstability_margin = 0.0\nsetpoint_stability_margin = 0.0\n" STAB=1 ITER=40
