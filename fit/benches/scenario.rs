@@ -8,9 +8,9 @@
 
 use gaitlab_fit::biped::Dynamics;
 use gaitlab_fit::gait::{Gait, reference_gait};
-use gaitlab_fit::scenario::ControllerKind;
 use gaitlab_fit::scenario::speed::{SpeedSettings, run_speed};
 use gaitlab_fit::scenario::stabilization::{StabilizationSettings, run_point, run_stabilization};
+use gaitlab_fit::scenario::{ControllerKind, controllers};
 use std::sync::OnceLock;
 
 fn main() {
@@ -24,8 +24,13 @@ fn g3() -> &'static Gait {
 
 #[divan::bench(sample_count = 3)]
 fn stabilization_full_default_grid() {
+    full_default_grid(g3());
+}
+
+/// The default Scenario I grid on `g`, both controllers.
+fn full_default_grid(g: &Gait) {
     let s = StabilizationSettings::default();
-    let r = run_stabilization(divan::black_box(g3()), &s, &|| {}).unwrap();
+    let r = run_stabilization(divan::black_box(g), &s, &|| {}).unwrap();
     assert_eq!(r.points.len(), 2 * 31 * 31);
 }
 
@@ -113,9 +118,7 @@ fn gait6() -> &'static Gait {
 /// runs walk all 50 steps (the CLI's run, without its figures).
 #[divan::bench(sample_count = 3)]
 fn gait6_stabilization_full_default_grid() {
-    let s = StabilizationSettings::default();
-    let r = run_stabilization(divan::black_box(gait6()), &s, &|| {}).unwrap();
-    assert_eq!(r.points.len(), 2 * 31 * 31);
+    full_default_grid(gait6());
 }
 
 /// A grid whose every point survives, measured rather than estimated: 31 × 31 runs of 50
@@ -123,18 +126,11 @@ fn gait6_stabilization_full_default_grid() {
 /// grid fails sooner or walks the same 50 steps), on rayon's global pool as the scenario runs.
 #[divan::bench(sample_count = 1)]
 fn gait6_every_point_surviving_grid() {
-    use gaitlab_fit::control::Controller;
     use rayon::prelude::*;
     let g = gait6();
     let dy = Dynamics::new(g.model);
-    let ctrls = [
-        (ControllerKind::Coordination, g.coordination_controller()),
-        (
-            ControllerKind::Setpoint,
-            Controller::SetPoint(g.setpoint_controller(None).unwrap()),
-        ),
-    ];
     let s = StabilizationSettings::default();
+    let ctrls = controllers(g, s.setpoint_rate_hz).unwrap();
     let walked: usize = (0..2 * 31 * 31)
         .into_par_iter()
         .map(|i| {
@@ -149,17 +145,15 @@ fn gait6_every_point_surviving_grid() {
 /// of a grid point that survives, so 961 of each bound a grid whose every point survives.
 #[divan::bench(args = ["coordination", "setpoint continuous"], sample_count = 10)]
 fn gait6_surviving_point(bencher: divan::Bencher, which: &str) {
-    use gaitlab_fit::control::Controller;
     let g = gait6();
     let dy = Dynamics::new(g.model);
-    let (kind, ctrl) = match which {
-        "coordination" => (ControllerKind::Coordination, g.coordination_controller()),
-        _ => (
-            ControllerKind::Setpoint,
-            Controller::SetPoint(g.setpoint_controller(None).unwrap()),
-        ),
-    };
     let s = StabilizationSettings::default();
+    let [coordination, setpoint] = controllers(g, s.setpoint_rate_hz).unwrap();
+    let (kind, ctrl) = if which == "coordination" {
+        coordination
+    } else {
+        setpoint
+    };
     bencher.bench(|| {
         let p = run_point(g, &dy, kind, &ctrl, &s, divan::black_box(0.0), 0.0);
         assert!(p.survived && p.steps_completed == 50);

@@ -122,7 +122,7 @@ impl Default for RunOptions {
             push_off_from_step: 0,
             phase_timeout_s: 3.0,
             contact_checks: true,
-            start_below_ground: StartBelowGround::Scuff,
+            start_below_ground: StartBelowGround::default(),
         }
     }
 }

@@ -56,7 +56,7 @@ impl Default for StabilizationSettings {
             torque_limit_nm: 100.0,
             setpoint_rate_hz: SETPOINT_RATE_HZ,
             tolerance: STABILIZATION_TOLERANCE,
-            start_below_ground: StartBelowGround::Scuff,
+            start_below_ground: StartBelowGround::default(),
         }
     }
 }
