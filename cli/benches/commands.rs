@@ -8,7 +8,10 @@
 //!   session; the Reports issue's target without fitting: ≤ 10 s);
 //! - `fit_model_session`: `gaitlab fit` of the round trip's model session (the session of
 //!   tests/data/fit/w70_gait.json, written once; the Subject-fitting issue's target: one
-//!   subject's fit ≤ 3 min on 2 cores).
+//!   subject's fit ≤ 3 min on 2 cores);
+//! - `design_compliant_from_default_guess`: `gaitlab gait design` of the compliant-touchdown
+//!   model from its default guess with fit/models/compliant_design.toml (the Gait-design
+//!   issue's target: from the default guess ≤ 2 min on 2 cores).
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -165,6 +168,34 @@ fn fit_session(b: divan::Bencher, session: &Path) {
         let st = Command::new(bin())
             .args(["fit", session.to_str().unwrap(), "--quiet", "--out"])
             .arg(out.path().join("fit"))
+            .status()
+            .unwrap();
+        assert!(st.success());
+    });
+}
+
+#[divan::bench(sample_count = 2)]
+fn design_compliant_from_default_guess(b: divan::Bencher) {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+    let model = root.join("fit/models/thesis_table1_compliant.toml");
+    let settings = root.join("fit/models/compliant_design.toml");
+    let out = tempfile::tempdir().unwrap();
+    let gait = out.path().join("gait.json");
+    b.bench(|| {
+        let st = Command::new(bin())
+            .args([
+                "gait",
+                "design",
+                "--quiet",
+                "--model",
+                model.to_str().unwrap(),
+                "--settings",
+                settings.to_str().unwrap(),
+                "--free-step-length",
+                "--out",
+                gait.to_str().unwrap(),
+            ])
+            .stdout(std::process::Stdio::null())
             .status()
             .unwrap();
         assert!(st.success());

@@ -32,6 +32,11 @@
 # $OUT/8_speed_0.87.gait.json (docs/results/stable_both_087_gait.json), provenance added by
 # hand.
 # A stage whose SQP cannot run leaves the previous design vector in place.
+# (2026-12-14) The chain no longer reproduces these gaits: run again from the committed start
+# it takes another path at stage 2 and stalls there (docs/RESULTS.md, "`gait design` from the
+# compliant default guess"); the recorded gait files are checked by tests from the files
+# themselves. One `gaitlab gait design --model fit/models/thesis_table1_compliant.toml
+# --settings fit/models/compliant_design.toml --free-step-length` now replaces stages 2-5.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 out=${OUT:-/tmp/compliant_design}
@@ -39,12 +44,12 @@ mkdir -p "$out"
 cargo build --release -p gaitlab-fit --example slip_homotopy --example design_nested
 bin=target/release/examples
 
-# Stage 1 made docs/results/compliant_start_096.json (gains then set to ε 0.07, Kd 1); it is
+# Stage 1 made fit/models/compliant_start_096.json (gains then set to ε 0.07, Kd 1); it is
 # re-run here for its log, but the chain starts from the committed file: the SQP's path is
 # sensitive to the last digits of its start, and a regenerated start ends elsewhere.
 [[ -n ${ONLY:-} ]] || DTHF=-0.02 ALPHA=71 E=800 KNEE=1.5,0.5,0 TARGET=0.9595 N=50 MU0=0.02 \
   "$bin/slip_homotopy" > "$out/1_homotopy.log"
-from=docs/results/compliant_start_096.json
+from=fit/models/compliant_start_096.json
 
 stage() { # name settings-toml extra-env...
   local name=$1 toml=$2

@@ -126,6 +126,10 @@ fn an_infeasible_stop_names_the_violated_constraints() {
         Gains::default(),
         DesignSettings {
             max_iterations: 1,
+            // G3 lands its assisted foot at s = 0.65 of its pattern, so it is a gait only with the
+            // prototype's touchdown rule (AI past s = 0.5), which a window ending at 0.5 gives
+            // the design (RunOptions::late_touchdown_phase)
+            clearance_window: [0.25, 0.5],
             ..DesignSettings::default()
         },
     );
@@ -364,6 +368,17 @@ fn the_recorded_compliant_gaits_are_periodic_physical_and_stable() {
             63.69,
             32.53,
             0.995,
+        ),
+        // gait (7): `gaitlab gait design` from the compliant model's default guess with
+        // fit/models/compliant_design.toml (the e2e test runs the command itself)
+        (
+            "designed_compliant_0865_gait.json",
+            0.8650,
+            0.4575,
+            113.45,
+            63.89,
+            37.75,
+            0.98,
         ),
     ] {
         let (g, again) = reevaluated(&format!("../docs/results/{file}"));
@@ -799,4 +814,38 @@ fn a_deviated_foot_below_the_ground_scuffs_or_passes_through() {
         ranges(ControllerKind::Setpoint),
         ([-10.0, 20.0], [0.0, 20.0])
     );
+}
+
+/// The compliant model's default guess is the documented start of `gait design` for that model:
+/// its model is exactly fit/models/thesis_table1_compliant.toml's (Table 1 with the compliant
+/// touchdown), its gains are the ε 0.07, Kd 1 the chain chose (docs/RESULTS.md), and its
+/// patterns walk a periodic orbit under the design's own rules (the nested design anchors at
+/// it: a Newton fixed point within 1e-11 of the file's section state's orbit).
+#[test]
+fn the_compliant_default_guess_is_a_periodic_start_of_the_compliant_model_file() {
+    use gaitlab_fit::biped::TouchdownModel;
+    use gaitlab_fit::gait::design::{COMPLIANT_START_JSON, compliant_default_guess};
+    use gaitlab_fit::gait::nested::NestedDesign;
+    let file = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("models/thesis_table1_compliant.toml");
+    let model = BipedParams::from_toml(&std::fs::read_to_string(file).unwrap()).unwrap();
+    assert_eq!(model.touchdown, TouchdownModel::Compliant);
+    let g = gaitlab_fit::gait::Gait::from_json(COMPLIANT_START_JSON, "start").unwrap();
+    assert_eq!(g.model, model);
+    let (z, gains) = compliant_default_guess();
+    assert_eq!(z.len(), gaitlab_fit::gait::design::Layout::N);
+    assert_eq!((gains.epsilon, gains.kd), (0.07, 1.0));
+    let p = GaitDesign::new(model, gains, DesignSettings::default());
+    let nd = NestedDesign::new(&p, &z).unwrap();
+    let x = nd
+        .fixed_point(&gaitlab_fit::gait::nested::patterns_of(&z))
+        .unwrap();
+    let moved = x
+        .iter()
+        .zip(&z[..4])
+        .map(|(a, b)| (a - b).abs())
+        .fold(0.0, f64::max);
+    // the file's fixed point was solved with the contact checks on at 1e-12; the design's
+    // rules (checks off, 1e-11) give the same orbit to its integration error
+    assert!(moved < 1e-6, "{moved}");
 }

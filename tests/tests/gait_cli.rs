@@ -364,3 +364,95 @@ fn outputs_never_go_into_a_session_folder_or_over_the_start_gait() {
     assert_eq!(o.status.code(), Some(1));
     assert!(!session.join("figs").exists());
 }
+
+/// The Gait-design issue's first acceptance line on its modelling alternative: with the
+/// compliant touchdown (fit/models/thesis_table1_compliant.toml, Table 1 otherwise), `gait
+/// design` converges from the model's documented default guess
+/// (fit/models/compliant_start_096.json: unstable, |u| up to 243 N m, the assisted foot under
+/// the ground in mid-swing) with the documented settings (fit/models/compliant_design.toml) to a
+/// gait at Table 2's speed. Checked from the written file by gaitlab_fit alone — a fresh Newton
+/// solve of the fixed point and a fresh Jacobian, with the contact checks on: periodic to 1e-9,
+/// spectral radius at the design's bound 0.98 (< 1), every torque under 100 N m, two vertical-GRF
+/// humps on each side, and speed, step, cadence, stance and hip within the tolerances
+/// of Table 2 (5 %, 15 %, 15 %, 15 %, 25 %); the knee is not (docs/RESULTS.md). About 65 s on
+/// two cores (docs/PERFORMANCE.md).
+#[test]
+fn the_compliant_model_designs_a_stable_gait_at_table_2s_speed_from_its_default_guess() {
+    use gaitlab_fit::biped::TouchdownModel;
+    use gaitlab_fit::gait::design::table2;
+    use gaitlab_fit::gait::evaluate_frozen;
+    use gaitlab_fit::poincare::NewtonOptions;
+    let d = tempfile::tempdir().unwrap();
+    let out = d.path().join("gait.json");
+    let root = repo_root();
+    let model = root.join("fit/models/thesis_table1_compliant.toml");
+    let settings = root.join("fit/models/compliant_design.toml");
+    let o = gaitlab(&[
+        "gait",
+        "design",
+        "--model",
+        model.to_str().unwrap(),
+        "--settings",
+        settings.to_str().unwrap(),
+        "--free-step-length",
+        "--jobs",
+        "2",
+        "--quiet",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(0), "{err}");
+    let g = Gait::load(&out).unwrap();
+    assert_eq!(g.model.touchdown, TouchdownModel::Compliant);
+    assert!(g.contact_checks);
+    assert_eq!(g.provenance["start"]["kind"], "default_guess");
+    assert!(
+        g.provenance["start"]["description"]
+            .as_str()
+            .unwrap()
+            .contains("compliant_start_096.json")
+    );
+    let again = evaluate_frozen(
+        g.model,
+        g.coordination.clone(),
+        g.fixed_point,
+        g.run_options(),
+        &NewtonOptions::default(),
+    )
+    .unwrap();
+    assert!(
+        again.fixed_point_residual <= 1e-9,
+        "{}",
+        again.fixed_point_residual
+    );
+    // the bound is ρ ≤ 0.98 (compliant_design.toml); the FD Jacobian is good to ~1e-6 and the
+    // design accepts violations up to 1e-6 before the polish
+    assert!(
+        again.spectral_radius <= 0.98 + 1e-4,
+        "{}",
+        again.spectral_radius
+    );
+    let m = &again.metrics;
+    let within = |v: f64, target: f64, tol: f64| ((v - target) / target).abs() <= tol;
+    // the speed is an equality (accepted to 1e-6 of its scale, then moved by the polish)
+    assert!((m.speed_m_s - 0.865).abs() < 5e-4, "{}", m.speed_m_s);
+    assert!(
+        within(m.step_length_m, table2::STEP_LENGTH_M, 0.15),
+        "{m:?}"
+    );
+    assert!(
+        within(m.cadence_steps_min, table2::CADENCE_STEPS_MIN, 0.15),
+        "{m:?}"
+    );
+    assert!(within(m.stance_pct, table2::STANCE_PCT, 0.15), "{m:?}");
+    assert!(within(m.peak_hip_deg, table2::PEAK_HIP_DEG, 0.25), "{m:?}");
+    assert!(m.peak_torque.max() < 100.0, "{:?}", m.peak_torque);
+    assert_eq!(
+        (
+            m.vertical_grf_peaks_assisted,
+            m.vertical_grf_peaks_unassisted
+        ),
+        (2, 2)
+    );
+}

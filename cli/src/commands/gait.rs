@@ -10,12 +10,12 @@
 use super::{Failure, Outcome};
 use crate::atomic;
 use crate::figures;
-use gaitlab_fit::biped::{BipedParams, Dynamics};
+use gaitlab_fit::biped::{BipedParams, Dynamics, TouchdownModel};
 use gaitlab_fit::control::{Coordination, Gains};
 use gaitlab_fit::gait::Gait;
 use gaitlab_fit::gait::design::{
-    ACCEPT_VIOLATION, DesignError, DesignOutcome, DesignSettings, GaitDesign, default_guess,
-    design, design_constraint_names, encode, table2,
+    ACCEPT_VIOLATION, DesignError, DesignOutcome, DesignSettings, GaitDesign,
+    compliant_default_guess, default_guess, design, design_constraint_names, encode, table2,
 };
 use gaitlab_fit::gait::metrics::GaitMetrics;
 use gaitlab_fit::optim::sqp::{IterationRecord, Start};
@@ -60,7 +60,8 @@ pub struct DesignArgs {
     #[arg(long)]
     pub free_step_length: bool,
     /// Start from this gait.json (its patterns and fixed point) instead of the default guess
-    /// (fit/models/design_start_075.json, a 0.75 m/s periodic gait); its gains are kept.
+    /// (fit/models/design_start_075.json, a 0.75 m/s periodic gait; with a `touchdown =
+    /// "compliant"` model fit/models/compliant_start_096.json); its gains are kept.
     #[arg(long)]
     pub from: Option<PathBuf>,
     /// SQP iteration limit (per design phase).
@@ -181,59 +182,7 @@ fn settings(a: &DesignArgs) -> Result<DesignSettings, Failure> {
             "{src}: field `{field}` (or its flag): expected {what}"
         ))
     };
-    if !(s.speed_m_s.is_finite() && s.speed_m_s > 0.0) {
-        return Err(bad("speed_m_s", "a speed > 0 m/s"));
-    }
-    if s.step_length_m.is_some_and(|l| !(l.is_finite() && l > 0.0)) {
-        return Err(bad("step_length_m", "a step length > 0 m"));
-    }
-    if s.phase1_stability_cap
-        .is_some_and(|c| !(c.is_finite() && c > 0.0))
-    {
-        return Err(bad(
-            "phase1_stability_cap",
-            "a bound > 0 on the spectral radius",
-        ));
-    }
-    if s.max_iterations == 0 {
-        return Err(bad("max_iterations", "at least 1 iteration"));
-    }
-    if let Some(sp) = s.slow_progress
-        && !(sp.window >= 1
-            && sp.min_decrease.is_finite()
-            && sp.min_decrease >= 0.0
-            && sp.max_violation.is_finite()
-            && sp.max_violation >= 0.0)
-    {
-        return Err(bad(
-            "slow_progress",
-            "window ≥ 1, min_decrease ≥ 0 and max_violation ≥ 0 (finite)",
-        ));
-    }
-    if !(s.tolerance.is_finite() && s.tolerance > 0.0) {
-        return Err(bad("tolerance", "a tolerance > 0"));
-    }
-    if !(s.clearance_window[0] >= 0.0
-        && s.clearance_window[0] < s.clearance_window[1]
-        && s.clearance_window[1] <= 1.0)
-    {
-        return Err(bad("clearance_window", "0 ≤ start < end ≤ 1"));
-    }
-    for (field, v) in [
-        ("stability_margin", s.stability_margin),
-        ("min_grf_bw", s.min_grf_bw),
-        ("min_trailing_grf_bw", s.min_trailing_grf_bw),
-        ("min_clearance_m", s.min_clearance_m),
-        ("min_touchdown_speed_m_s", s.min_touchdown_speed_m_s),
-        ("min_landing_rdd_m_s2", s.min_landing_rdd_m_s2),
-        ("min_landing_rd_m_s", s.min_landing_rd_m_s),
-        ("max_torque_nm", s.max_torque_nm),
-        ("max_step_asymmetry_m", s.max_step_asymmetry_m),
-    ] {
-        if !v.is_finite() {
-            return Err(bad(field, "a finite number"));
-        }
-    }
+    s.validate().map_err(|(field, what)| bad(field, what))?;
     Ok(s)
 }
 
@@ -335,12 +284,21 @@ fn design_cmd(a: &DesignArgs) -> Result<Outcome, Failure> {
             "Table 1 defaults (fit/models/thesis_table1.toml)".to_string(),
         ),
     };
+    let compliant = model.touchdown == TouchdownModel::Compliant;
     let (z0, gains, start_doc): (Vec<f64>, Gains, serde_json::Value) = match &from {
         Some((p, (g, sha))) => (
             encode(&g.coordination, &g.fixed_point),
             g.coordination.gains,
             json!({"kind": "from", "path": p.display().to_string(), "sha256": sha}),
         ),
+        None if compliant => {
+            let (z, gains) = compliant_default_guess();
+            (
+                z,
+                gains,
+                json!({"kind": "default_guess", "description": "the compliant model's default guess, fit/models/compliant_start_096.json: the D-SLIP walker's 0.96 m/s fixed point continued to Table 1's leg masses (unstable, |u| up to 243 N m, the assisted foot under the ground in mid-swing)"}),
+            )
+        }
         None => (
             default_guess(),
             Coordination::reference().gains,
@@ -472,10 +430,13 @@ fn design_cmd(a: &DesignArgs) -> Result<Outcome, Failure> {
         }
         Err(e @ DesignError::Sqp(_)) => Err(Failure::Input(format!(
             "{e} (start: {}; a start must walk with the model, e.g. --from a gait of it)",
-            a.from.as_ref().map_or(
-                "the default guess (fit/models/design_start_075.json)".to_string(),
-                |p| format!("--from {}", p.display())
-            )
+            match (&a.from, compliant) {
+                (Some(p), _) => format!("--from {}", p.display()),
+                (None, true) =>
+                    "the compliant model's default guess (fit/models/compliant_start_096.json)"
+                        .to_string(),
+                (None, false) => "the default guess (fit/models/design_start_075.json)".to_string(),
+            }
         ))),
     }
 }

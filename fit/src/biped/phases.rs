@@ -105,6 +105,9 @@ pub struct BipedDomain<'a> {
     /// the assisted foot may dip below the ground in mid-swing (AI needs the foot ahead of the
     /// hip and s > 0.5) and the normal-force and friction guards never fire.
     pub contact_checks: bool,
+    /// Without contact checks: the least phase s of the assisted swing at which its foot
+    /// falling through the ground is AI (`RunOptions::late_touchdown_phase`).
+    pub late_touchdown_phase: f64,
 }
 
 /// Evaluated closed loop at one state.
@@ -367,7 +370,8 @@ impl Domain<NX> for BipedDomain<'_> {
             let ahead = self.dy.assisted_foot(&q).0[0] > q[0];
             let late = self.swing.as_ref().is_none_or(|sw| {
                 let t = self.dy.terms(self.mode, &self.toes, &q, &qd);
-                t.stance_u.is_some_and(|l| sw.phase(l.phi) > 0.5)
+                t.stance_u
+                    .is_some_and(|l| sw.phase(l.phi) > self.late_touchdown_phase)
             });
             return ahead && late;
         }
@@ -413,6 +417,7 @@ impl Domain<NX> for BipedDomain<'_> {
 mod tests {
     use super::*;
     use crate::biped::BipedParams;
+    use crate::biped::sim::LATE_TOUCHDOWN_PHASE;
 
     fn domain<'a>(
         dy: &'a Dynamics,
@@ -433,6 +438,7 @@ mod tests {
             set_point: 0,
             cache: Default::default(),
             contact_checks: true,
+            late_touchdown_phase: LATE_TOUCHDOWN_PHASE,
         }
     }
 
@@ -469,6 +475,53 @@ mod tests {
         assert!(du.accept(0, 0.0, &ahead));
         assert!(du.guard(0, 0.0, &state([0.0, y0, -phi - 0.05, 0.0], [0.0; 4])) > 0.0);
         assert!(du.guard(0, 0.0, &state([0.0, y0, -phi + 0.05, 0.0], [0.0; 4])) < 0.0);
+    }
+
+    #[test]
+    fn without_contact_checks_an_assisted_touchdown_counts_only_ahead_and_late_enough() {
+        use crate::control::ActiveSwing;
+        use crate::control::bezier::Bezier;
+        let dy = Dynamics::new(BipedParams::default());
+        let ctrl = Controller::Passive;
+        let y0 = 0.95f64;
+        // unassisted toe 0.1 m behind the hip: its leg angle φ_U = atan2(0.1, y0) = 0.1049 rad
+        let toes = Toes {
+            unassisted: -0.1,
+            assisted: 0.0,
+        };
+        let phi_u = 0.1f64.atan2(y0);
+        let flat = || Bezier::new(&[0.0, 0.0]).unwrap();
+        // s = (φ_U − θ_s)/(θ_f − θ_s): 0.61 for θ_f 0.3, 0.87 for θ_f 0.15 (θ_s −0.2)
+        let swing = |theta_f: f64| ActiveSwing {
+            rows: [flat(), flat()],
+            n: 2,
+            theta_s: -0.2,
+            theta_f,
+        };
+        assert!(((phi_u + 0.2) / 0.5 - 0.6098).abs() < 1e-4);
+        let ahead = state([0.0, y0, -0.3, -0.3], [0.0; 4]);
+        let behind = state([0.0, y0, 0.3, 0.3], [0.0; 4]);
+        for (theta_f, late, counts) in [
+            (0.3, LATE_TOUCHDOWN_PHASE, true), // s 0.61 past the prototype's 0.5
+            (0.3, 0.75, false),                // … but inside a design's clearance window
+            (0.15, 0.75, true),                // s 0.87 past both
+        ] {
+            let mut d = domain(&dy, &ctrl, Mode::AssistedSwing, toes, false);
+            d.contact_checks = false;
+            d.late_touchdown_phase = late;
+            d.swing = Some(swing(theta_f));
+            assert_eq!(
+                d.accept(0, 0.0, &ahead),
+                counts,
+                "θ_f {theta_f}, late {late}"
+            );
+            // a foot behind the hip never lands
+            assert!(!d.accept(0, 0.0, &behind));
+            // with the contact checks on every crossing is the touchdown (a scuff is checked
+            // where the run handles it)
+            d.contact_checks = true;
+            assert!(d.accept(0, 0.0, &ahead) && d.accept(0, 0.0, &behind));
+        }
     }
 
     #[test]

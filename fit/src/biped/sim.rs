@@ -96,7 +96,21 @@ pub struct RunOptions {
     /// A first assisted swing whose deviated foot starts below the ground: a toe scuff at
     /// t = 0, or let it pass through ([`StartBelowGround`]).
     pub start_below_ground: StartBelowGround,
+    /// Without contact checks: the least phase s of the assisted swing at which its foot,
+    /// ahead of the hip, falling through the ground is the touchdown AI; an earlier crossing
+    /// is a dip the swing goes on from. Default [`LATE_TOUCHDOWN_PHASE`] (0.5, the
+    /// prototype's rule). Gait design sets its clearance window's end, so that a dip inside
+    /// the window is what the clearance constraint measures rather than a touchdown that
+    /// cuts the swing short: with 0.5 the design's functions jumped where the foot crossed
+    /// the ground between s = 0.5 and the window's end, and its line search stalled there
+    /// (docs/RESULTS.md, "The touchdown a dip is taken for"). Unused with contact checks on,
+    /// where any crossing in mid-swing is a scuff.
+    pub late_touchdown_phase: f64,
 }
+
+/// The prototype's least phase of the assisted swing for AI without contact checks
+/// (research/biped-spike.md), [`RunOptions::late_touchdown_phase`]'s default.
+pub const LATE_TOUCHDOWN_PHASE: f64 = 0.5;
 
 impl RunOptions {
     /// The prototype's rules (`contact_checks = false`) at tolerance 1e-12.
@@ -123,6 +137,7 @@ impl Default for RunOptions {
             phase_timeout_s: 3.0,
             contact_checks: true,
             start_below_ground: StartBelowGround::default(),
+            late_touchdown_phase: LATE_TOUCHDOWN_PHASE,
         }
     }
 }
@@ -637,6 +652,7 @@ impl<'a> Simulator<'a> {
             set_point: 0,
             cache: Default::default(),
             contact_checks: self.opts.contact_checks,
+            late_touchdown_phase: self.opts.late_touchdown_phase,
         }
     }
 
@@ -832,6 +848,7 @@ impl<'a> Simulator<'a> {
                 set_point: 0,
                 cache: Default::default(),
                 contact_checks: self.opts.contact_checks,
+                late_touchdown_phase: self.opts.late_touchdown_phase,
             };
             rec.peaks = [0.0; 3];
             let ai = self.phase(
@@ -964,6 +981,7 @@ impl<'a> Simulator<'a> {
                 set_point: 0,
                 cache: Default::default(),
                 contact_checks: self.opts.contact_checks,
+                late_touchdown_phase: self.opts.late_touchdown_phase,
             };
             rec.peaks = [0.0; 3];
             let ui = self.phase(
@@ -1286,6 +1304,7 @@ mod tests {
                 set_point: 0,
                 cache: Default::default(),
                 contact_checks: true,
+                late_touchdown_phase: LATE_TOUCHDOWN_PHASE,
             };
             let mut y = [0.0; NX];
             y[..NQ].copy_from_slice(&q);
@@ -1529,6 +1548,7 @@ mod tests {
             set_point: 0,
             cache: Default::default(),
             contact_checks: true,
+            late_touchdown_phase: LATE_TOUCHDOWN_PHASE,
         };
         let mut y0 = [0.0; NX];
         y0[..NQ].copy_from_slice(&qa);

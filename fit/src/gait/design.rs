@@ -236,6 +236,64 @@ impl Default for DesignSettings {
     }
 }
 
+impl DesignSettings {
+    /// Check the settings a design can run with: `Err((field, what was expected))`.
+    pub fn validate(&self) -> Result<(), (&'static str, &'static str)> {
+        let s = self;
+        if !(s.speed_m_s.is_finite() && s.speed_m_s > 0.0) {
+            return Err(("speed_m_s", "a speed > 0 m/s"));
+        }
+        if s.step_length_m.is_some_and(|l| !(l.is_finite() && l > 0.0)) {
+            return Err(("step_length_m", "a step length > 0 m"));
+        }
+        if s.phase1_stability_cap
+            .is_some_and(|c| !(c.is_finite() && c > 0.0))
+        {
+            return Err(("phase1_stability_cap", "a bound > 0 on the spectral radius"));
+        }
+        if s.max_iterations == 0 {
+            return Err(("max_iterations", "at least 1 iteration"));
+        }
+        if let Some(sp) = s.slow_progress
+            && !(sp.window >= 1
+                && sp.min_decrease.is_finite()
+                && sp.min_decrease >= 0.0
+                && sp.max_violation.is_finite()
+                && sp.max_violation >= 0.0)
+        {
+            return Err((
+                "slow_progress",
+                "window ≥ 1, min_decrease ≥ 0 and max_violation ≥ 0 (finite)",
+            ));
+        }
+        if !(s.tolerance.is_finite() && s.tolerance > 0.0) {
+            return Err(("tolerance", "a tolerance > 0"));
+        }
+        if !(s.clearance_window[0] >= 0.0
+            && s.clearance_window[0] < s.clearance_window[1]
+            && s.clearance_window[1] <= 1.0)
+        {
+            return Err(("clearance_window", "0 ≤ start < end ≤ 1"));
+        }
+        for (field, v) in [
+            ("stability_margin", s.stability_margin),
+            ("min_grf_bw", s.min_grf_bw),
+            ("min_trailing_grf_bw", s.min_trailing_grf_bw),
+            ("min_clearance_m", s.min_clearance_m),
+            ("min_touchdown_speed_m_s", s.min_touchdown_speed_m_s),
+            ("min_landing_rdd_m_s2", s.min_landing_rdd_m_s2),
+            ("min_landing_rd_m_s", s.min_landing_rd_m_s),
+            ("max_torque_nm", s.max_torque_nm),
+            ("max_step_asymmetry_m", s.max_step_asymmetry_m),
+        ] {
+            if !v.is_finite() {
+                return Err((field, "a finite number"));
+            }
+        }
+        Ok(())
+    }
+}
+
 /// The run a designed gait is polished and reported with (gait.json): tight tolerance,
 /// contact checks on.
 pub fn polish_run_options() -> RunOptions {
@@ -456,6 +514,8 @@ impl GaitDesign {
             tolerance: self.settings.tolerance,
             contact_checks: false,
             samples_per_phase: SAMPLES_PER_PHASE,
+            // a dip of the foot inside the clearance window is the clearance row's to measure
+            late_touchdown_phase: self.settings.clearance_window[1],
             ..RunOptions::default()
         }
     }
@@ -821,6 +881,24 @@ pub fn default_guess() -> Vec<f64> {
 /// The bytes of fit/models/design_start_075.json.
 pub const DEFAULT_START_JSON: &str = include_str!("../../models/design_start_075.json");
 
+/// The compliant-touchdown model's documented default guess and its PD gains
+/// (fit/models/compliant_start_096.json): the D-SLIP walker's 0.96 m/s fixed point (k 20 kN/m,
+/// α0 71°, 800 J) as a biped with light legs, continued to Table 1's leg masses
+/// (`--example slip_homotopy`, docs/RESULTS.md). Periodic but unstable (ρ 0.986 with its gains
+/// ε 0.07, Kd 1, its contact checks off), |u| up to 243 N m, its assisted foot 2.3 cm under
+/// the ground in mid-swing. The rigid model's default guess does not walk with this model.
+pub fn compliant_default_guess() -> (Vec<f64>, Gains) {
+    let g = Gait::from_json(COMPLIANT_START_JSON, "fit/models/compliant_start_096.json")
+        .expect("fit/models/compliant_start_096.json is a gait (checked by a test)");
+    (
+        encode(&g.coordination, &g.fixed_point),
+        g.coordination.gains,
+    )
+}
+
+/// The bytes of fit/models/compliant_start_096.json.
+pub const COMPLIANT_START_JSON: &str = include_str!("../../models/compliant_start_096.json");
+
 /// G3's design vector: the reference patterns and their fixed point.
 pub fn reference_guess() -> Vec<f64> {
     encode(&Coordination::reference(), &Coordination::REFERENCE_SECTION)
@@ -952,8 +1030,8 @@ const RESTORE_ITERATIONS: usize = 30;
 
 /// Run the design from `start` (a full design vector, [`Layout`]) in the reduced space of the
 /// patterns ([`super::nested`]), in two phases: (1) everything but NEC2; (2) if the gait found
-/// has a spectral radius above 1 − margin, again from there with NEC2 (its Gelfand bound)
-/// imposed. Phase 1 exists because the stability bound is far more curved than the other
+/// has a spectral radius above 1 − margin, or a set-point margin is set, again from there with
+/// NEC2 (and the set-point row) imposed. Phase 1 exists because the stability bound is far more curved than the other
 /// functions away from feasibility (measured: it moved by 0.25 over a step of 1e-3 where the
 /// linearisation predicted 3e-6) and stalled the line search when imposed from the start.
 /// The returned `sqp.x` (and an infeasible stop's `z`) is the full vector: fixed point and
@@ -978,8 +1056,10 @@ pub fn design(
         )
         .ok()
         .map(|g| g.spectral_radius);
+        // the set-point row is measured only in phase 2, so a set-point margin always runs it
         if problem.settings.impose_stability
-            && rho.is_none_or(|r| r > 1.0 - problem.settings.stability_margin)
+            && (rho.is_none_or(|r| r > 1.0 - problem.settings.stability_margin)
+                || problem.settings.setpoint_stability_margin.is_some())
         {
             problem.stability = true;
             let (z, hessian, pen) = (res.x.clone(), res.hessian.clone(), res.rho);
@@ -998,16 +1078,21 @@ pub fn design(
             z: res.x,
         });
     }
-    // Polish the fixed point with Newton, freeze, and evaluate with the contact checks on.
-    let (c, x) = decode(&res.x, problem.gains);
-    let newton = NewtonOptions {
-        tol: 1e-12,
-        ..NewtonOptions::default()
-    };
-    let gait = solve_gait(problem.model, &c, &x, problem.polish_options(), &newton)?;
+    let gait = polish_gait(problem, &res.x)?;
     Ok(DesignOutcome {
         gait,
         sqp: res,
         constraints,
     })
+}
+
+/// The designed gait of the full design vector `z`: its fixed point polished by Newton to
+/// 1e-12, frozen, and evaluated with the contact checks on.
+fn polish_gait(problem: &GaitDesign, z: &[f64]) -> Result<Gait, SolveError> {
+    let (c, x) = decode(z, problem.gains);
+    let newton = NewtonOptions {
+        tol: 1e-12,
+        ..NewtonOptions::default()
+    };
+    solve_gait(problem.model, &c, &x, problem.polish_options(), &newton)
 }
