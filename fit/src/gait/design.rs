@@ -1063,9 +1063,33 @@ pub fn design(
         {
             problem.stability = true;
             let (z, hessian, pen) = (res.x.clone(), res.hessian.clone(), res.rho);
-            res = solve_nested(problem, &z, Some((&hessian, pen)), on_iteration)?;
-            (constraints, worst) = table(problem, &res);
-            log.extend(res.log.iter().cloned());
+            match solve_nested(problem, &z, Some((&hessian, pen)), on_iteration) {
+                Ok(r) => {
+                    res = r;
+                    (constraints, worst) = table(problem, &res);
+                    log.extend(res.log.iter().cloned());
+                }
+                // Phase 1's gait walks, so a phase 2 that cannot start (its first gradient not
+                // evaluable, measured from a phase-1 end near the edge of the walking region)
+                // is a design that found no stable gait, not a bad start: report phase 1's gait
+                // with the stability bound it misses.
+                Err(DesignError::Sqp(e)) => {
+                    let rho = rho.unwrap_or(f64::INFINITY);
+                    let over = rho - (1.0 - problem.settings.stability_margin);
+                    return Err(DesignError::Infeasible {
+                        status: SqpStatus::GradientFailed,
+                        // with ρ within its bound (a set-point margin started phase 2) the
+                        // set-point row was never measured: its violation is unknown
+                        violation: if over > 0.0 { over } else { f64::INFINITY },
+                        worst: format!(
+                            "spectral radius {rho:.4} (the stability phase could not start: {e})"
+                        ),
+                        constraints,
+                        z: res.x,
+                    });
+                }
+                Err(e) => return Err(e),
+            }
         }
     }
     res.log = log;
