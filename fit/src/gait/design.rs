@@ -1031,8 +1031,8 @@ const RESTORE_ITERATIONS: usize = 30;
 /// Run the design from `start` (a full design vector, [`Layout`]) in the reduced space of the
 /// patterns ([`super::nested`]), in two phases: (1) everything but NEC2; (2) if the gait found
 /// has a spectral radius above 1 − margin, or a set-point margin is set, again from there with
-/// NEC2 (and the set-point row) imposed. Phase 1 exists because the stability bound is far more curved than the other
-/// functions away from feasibility (measured: it moved by 0.25 over a step of 1e-3 where the
+/// NEC2 (and the set-point row) imposed. Phase 1 exists because the stability bound is far more
+/// curved than the other functions away from feasibility (measured: it moved by 0.25 over a step of 1e-3 where the
 /// linearisation predicted 3e-6) and stalled the line search when imposed from the start.
 /// The returned `sqp.x` (and an infeasible stop's `z`) is the full vector: fixed point and
 /// patterns.
@@ -1102,21 +1102,16 @@ pub fn design(
             z: res.x,
         });
     }
-    let gait = polish_gait(problem, &res.x)?;
+    // Polish the fixed point with Newton, freeze, and evaluate with the contact checks on.
+    let (c, x) = decode(&res.x, problem.gains);
+    let newton = NewtonOptions {
+        tol: 1e-12,
+        ..NewtonOptions::default()
+    };
+    let gait = solve_gait(problem.model, &c, &x, problem.polish_options(), &newton)?;
     Ok(DesignOutcome {
         gait,
         sqp: res,
         constraints,
     })
-}
-
-/// The designed gait of the full design vector `z`: its fixed point polished by Newton to
-/// 1e-12, frozen, and evaluated with the contact checks on.
-fn polish_gait(problem: &GaitDesign, z: &[f64]) -> Result<Gait, SolveError> {
-    let (c, x) = decode(z, problem.gains);
-    let newton = NewtonOptions {
-        tol: 1e-12,
-        ..NewtonOptions::default()
-    };
-    solve_gait(problem.model, &c, &x, problem.polish_options(), &newton)
 }
