@@ -284,27 +284,32 @@ fn design_cmd(a: &DesignArgs) -> Result<Outcome, Failure> {
             "Table 1 defaults (fit/models/thesis_table1.toml)".to_string(),
         ),
     };
-    let compliant = model.touchdown == TouchdownModel::Compliant;
-    let (z0, gains, start_doc): (Vec<f64>, Gains, serde_json::Value) = match &from {
-        Some((p, (g, sha))) => (
-            encode(&g.coordination, &g.fixed_point),
-            g.coordination.gains,
-            json!({"kind": "from", "path": p.display().to_string(), "sha256": sha}),
-        ),
-        None if compliant => {
-            let (z, gains) = compliant_default_guess();
-            (
-                z,
-                gains,
-                json!({"kind": "default_guess", "description": "the compliant model's default guess, fit/models/compliant_start_096.json: the D-SLIP walker's 0.96 m/s fixed point continued to Table 1's leg masses (unstable, |u| up to 243 N m, the assisted foot under the ground in mid-swing)"}),
-            )
-        }
-        None => (
-            default_guess(),
-            Coordination::reference().gains,
-            json!({"kind": "default_guess", "description": "the 0.75 m/s periodic gait of fit/models/design_start_075.json (found from the reference gait G3 by speed continuation)"}),
-        ),
-    };
+    // the start, its provenance and how an error names it
+    let (z0, gains, start_doc, start_name): (Vec<f64>, Gains, serde_json::Value, String) =
+        match &from {
+            Some((p, (g, sha))) => (
+                encode(&g.coordination, &g.fixed_point),
+                g.coordination.gains,
+                json!({"kind": "from", "path": p.display().to_string(), "sha256": sha}),
+                format!("--from {}", p.display()),
+            ),
+            None if model.touchdown == TouchdownModel::Compliant => {
+                let (z, gains) = compliant_default_guess();
+                (
+                    z,
+                    gains,
+                    json!({"kind": "default_guess", "description": "the compliant model's default guess, fit/models/compliant_start_096.json: the D-SLIP walker's 0.96 m/s fixed point continued to Table 1's leg masses (unstable, |u| up to 243 N m, the assisted foot under the ground in mid-swing)"}),
+                    "the compliant model's default guess (fit/models/compliant_start_096.json)"
+                        .to_string(),
+                )
+            }
+            None => (
+                default_guess(),
+                Coordination::reference().gains,
+                json!({"kind": "default_guess", "description": "the 0.75 m/s periodic gait of fit/models/design_start_075.json (found from the reference gait G3 by speed continuation)"}),
+                "the default guess (fit/models/design_start_075.json)".to_string(),
+            ),
+        };
 
     let mut b = rayon::ThreadPoolBuilder::new();
     if let Some(n) = a.jobs {
@@ -429,14 +434,7 @@ fn design_cmd(a: &DesignArgs) -> Result<Outcome, Failure> {
             Ok(Outcome::SomeFailed)
         }
         Err(e @ DesignError::Sqp(_)) => Err(Failure::Input(format!(
-            "{e} (start: {}; a start must walk with the model, e.g. --from a gait of it)",
-            match (&a.from, compliant) {
-                (Some(p), _) => format!("--from {}", p.display()),
-                (None, true) =>
-                    "the compliant model's default guess (fit/models/compliant_start_096.json)"
-                        .to_string(),
-                (None, false) => "the default guess (fit/models/design_start_075.json)".to_string(),
-            }
+            "{e} (start: {start_name}; a start must walk with the model, e.g. --from a gait of it)"
         ))),
     }
 }
