@@ -36,7 +36,8 @@
 # it takes another path at stage 2 and stalls there (docs/RESULTS.md, "`gait design` from the
 # compliant default guess"); the recorded gait files are checked by tests from the files
 # themselves. One `gaitlab gait design --model fit/models/thesis_table1_compliant.toml
-# --settings fit/models/compliant_design.toml --free-step-length` now replaces stages 2-5.
+# --settings fit/models/compliant_design.toml --free-step-length` now replaces stages 2-6
+# (gait (8) of RESULTS.md: stage 6's Table 2 knee, from the default guess).
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 out=${OUT:-/tmp/compliant_design}

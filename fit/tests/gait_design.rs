@@ -82,6 +82,93 @@ fn a_knee_flexion_bound_adds_one_row_with_its_value() {
     assert_eq!(constraint_names(&with).1.len(), without.len() + 1);
 }
 
+/// `min_hip_deg` adds the row "least peak hip flexion" the same way, after the knee's: two
+/// bounds 40° apart give rows exactly 4 apart, the lower bound sits below the measured peak
+/// hip flexion by at most the KS slack (≤ 1.6°), and with both bounds set the knee's row
+/// comes first and keeps its value.
+#[test]
+fn a_hip_flexion_bound_adds_one_row_after_the_knee_s() {
+    let z = default_guess();
+    let point = |knee: Option<f64>, hip: f64| {
+        let p = GaitDesign::new(
+            BipedParams::default(),
+            Gains::default(),
+            DesignSettings {
+                min_knee_deg: knee,
+                min_hip_deg: Some(hip),
+                ..DesignSettings::default()
+            },
+        );
+        let (_, names) = constraint_names(&p.settings);
+        assert_eq!(names.last(), Some(&"least peak hip flexion"));
+        let pt = p.point(&z).unwrap();
+        assert_eq!(pt.value.ineq.len(), names.len());
+        let m = gaitlab_fit::gait::cycle_metrics(&pt.run.samples, &pt.run.steps).unwrap();
+        (pt.value.ineq, m.peak_hip_deg)
+    };
+    let ((lo, peak), (hi, _)) = (point(None, 10.0), point(None, 50.0));
+    let (lo, hi) = (*lo.last().unwrap(), *hi.last().unwrap());
+    assert!(((lo - hi) - 4.0).abs() < 1e-12, "{lo} {hi}");
+    let lower = 10.0 * lo + 10.0;
+    assert!(
+        lower <= peak && peak - lower < 1.6,
+        "lower {lower} peak {peak}"
+    );
+    let (both, _) = point(Some(20.0), 10.0);
+    let n = both.len();
+    assert!((both[n - 1] - lo).abs() < 1e-12);
+    let knee_only = GaitDesign::new(
+        BipedParams::default(),
+        Gains::default(),
+        DesignSettings {
+            min_knee_deg: Some(20.0),
+            ..DesignSettings::default()
+        },
+    )
+    .point(&z)
+    .unwrap()
+    .value
+    .ineq;
+    assert_eq!(knee_only.len(), n - 1);
+    assert!((both[n - 2] - knee_only[n - 2]).abs() < 1e-12);
+}
+
+/// `min_friction_margin_bw` moves both friction rows by exactly its value and nothing else.
+#[test]
+fn a_friction_margin_shifts_both_friction_rows_by_itself() {
+    let z = default_guess();
+    let rows = |m: f64| {
+        let p = GaitDesign::new(
+            BipedParams::default(),
+            Gains::default(),
+            DesignSettings {
+                min_friction_margin_bw: m,
+                ..DesignSettings::default()
+            },
+        );
+        p.point(&z).unwrap().value.ineq
+    };
+    let (_, names) = constraint_names(&DesignSettings::default());
+    let (a, b) = (rows(0.0), rows(0.05));
+    for (k, name) in names.iter().enumerate() {
+        let shift = if name.starts_with("friction ") {
+            0.05
+        } else {
+            0.0
+        };
+        assert!(
+            ((a[k] - b[k]) - shift).abs() < 1e-12,
+            "{name}: {} {}",
+            a[k],
+            b[k]
+        );
+    }
+    assert_eq!(
+        names.iter().filter(|n| n.starts_with("friction ")).count(),
+        2
+    );
+}
+
 /// The set-point row (`setpoint_stability_margin`): last of the inequalities, named, linear in
 /// its margin, zero while the stability bounds are off (phase 1), and active at gait (6),
 /// which the design stopped on with it binding (7e-7 at the design's tolerance 1e-11).
@@ -312,15 +399,16 @@ fn the_recorded_stable_gait_is_periodic_physical_and_stable() {
 
 /// The stable compliant-touchdown gaits of docs/RESULTS.md ("A stable gait with a compliant
 /// touchdown"), re-evaluated from their files with the contact checks on: each is a fixed
-/// point, its spectral radius is the design's bound 0.98 (the real energy eigenvalue), every
+/// point, its spectral radius is the one recorded (the design's bound where that binds), every
 /// torque stays within the thesis's 100 N m, both legs' vertical GRF has two humps, and the
 /// metrics are the recorded ones (to the FD Jacobian's ~1e-6 for ρ, to rounding otherwise).
 #[test]
 fn the_recorded_compliant_gaits_are_periodic_physical_and_stable() {
     use gaitlab_fit::biped::TouchdownModel;
     // file, speed m/s, step m, cadence steps/min, stance %, peak knee flexion deg, the
-    // stability bound it was designed to (ρ itself, or (Σ|λ|¹⁶)^{1/16} for the last)
-    for (file, speed, step, cadence, stance, knee, rho_bound) in [
+    // stability bound it was designed to (ρ itself, or (Σ|λ|¹⁶)^{1/16} for gaits (5) and (6)),
+    // which the design ended on, or for gait (8) the ρ it ended on below its bound
+    for (file, speed, step, cadence, stance, knee, rho) in [
         (
             "stable_compliant_096_gait.json",
             0.9595,
@@ -380,6 +468,18 @@ fn the_recorded_compliant_gaits_are_periodic_physical_and_stable() {
             37.75,
             0.98,
         ),
+        // gait (8): the same command with Table 2's range of motion asked for (the file's hip,
+        // knee, hump and friction rows); its ρ is under the 0.98 bound from phase 1 on, so the
+        // stability phase does not run and ρ is the value phase 1 ended on
+        (
+            "designed_compliant_0865_knee_gait.json",
+            0.8650,
+            0.4463,
+            116.28,
+            64.74,
+            54.60,
+            0.9634,
+        ),
     ] {
         let (g, again) = reevaluated(&format!("../docs/results/{file}"));
         assert_eq!(g.model.touchdown, TouchdownModel::Compliant, "{file}");
@@ -390,7 +490,7 @@ fn the_recorded_compliant_gaits_are_periodic_physical_and_stable() {
             again.fixed_point_residual
         );
         assert!(
-            again.spectral_radius < rho_bound + 1e-4 && again.spectral_radius > rho_bound - 2e-3,
+            again.spectral_radius < rho + 1e-4 && again.spectral_radius > rho - 2e-3,
             "{file}: {}",
             again.spectral_radius
         );

@@ -370,14 +370,15 @@ fn outputs_never_go_into_a_session_folder_or_over_the_start_gait() {
 /// design` converges from the model's documented default guess
 /// (fit/models/compliant_start_096.json: unstable, |u| up to 243 N m, the assisted foot under
 /// the ground in mid-swing) with the documented settings (fit/models/compliant_design.toml) to a
-/// gait at Table 2's speed. Checked from the written file by gaitlab_fit alone — a fresh Newton
+/// gait near Table 2. Checked from the written file by gaitlab_fit alone — a fresh Newton
 /// solve of the fixed point and a fresh Jacobian, with the contact checks on: periodic to 1e-9,
-/// spectral radius at the design's bound 0.98 (< 1), every torque under 100 N m, two vertical-GRF
-/// humps on each side, and speed, step, cadence, stance and hip within the tolerances
-/// of Table 2 (5 %, 15 %, 15 %, 15 %, 25 %); the knee is not (docs/RESULTS.md). About 65 s on
-/// two cores (docs/PERFORMANCE.md).
+/// spectral radius within the design's bound 0.98 (< 1), every torque under 100 N m, two
+/// vertical-GRF humps on each side, and speed, step, cadence, stance, hip and knee within the
+/// issue's tolerances of Table 2 (5 %, 15 %, 15 %, 15 %, 25 %, 25 %): gait (8) of
+/// docs/RESULTS.md, whose cadence (+14.6 %) is the closest to its tolerance. About 25 s on two
+/// cores (docs/PERFORMANCE.md).
 #[test]
-fn the_compliant_model_designs_a_stable_gait_at_table_2s_speed_from_its_default_guess() {
+fn the_compliant_model_designs_a_stable_table_2_gait_from_its_default_guess() {
     use gaitlab_fit::biped::TouchdownModel;
     use gaitlab_fit::gait::design::table2;
     use gaitlab_fit::gait::evaluate_frozen;
@@ -447,7 +448,11 @@ fn the_compliant_model_designs_a_stable_gait_at_table_2s_speed_from_its_default_
     );
     assert!(within(m.stance_pct, table2::STANCE_PCT, 0.15), "{m:?}");
     assert!(within(m.peak_hip_deg, table2::PEAK_HIP_DEG, 0.25), "{m:?}");
-    assert!(m.peak_torque.max() < 100.0, "{:?}", m.peak_torque);
+    assert!(
+        within(m.peak_knee_deg, table2::PEAK_KNEE_DEG, 0.25),
+        "{m:?}"
+    );
+    assert!(m.peak_torque.max() <= 100.0, "{:?}", m.peak_torque);
     assert_eq!(
         (
             m.vertical_grf_peaks_assisted,

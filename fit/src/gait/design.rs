@@ -110,6 +110,11 @@ pub struct DesignSettings {
     pub min_grf_bw: f64,
     /// Smallest vertical GRF of the trailing leg right after a touchdown, body weights (NIC2).
     pub min_trailing_grf_bw: f64,
+    /// Margin inside the friction cone through each stance, body weights: μ F_y − |F_x| ≥ this
+    /// (0: the cone itself). Why: on the cone's edge a stance foot is about to slide, and the
+    /// simulator fails a run the moment it does, so a nominal gait there fails on the
+    /// smallest change of it.
+    pub min_friction_margin_bw: f64,
     /// Swing-foot clearance through mid-swing [m].
     pub min_clearance_m: f64,
     /// Mid-swing window for the clearance, fractions of the swing time.
@@ -144,6 +149,11 @@ pub struct DesignSettings {
     /// on the compliant gait of docs/RESULTS.md against Table 2's 62.2°); a nominal gait for
     /// gait training asks for a human swing, and stiff-knee gait is what such training treats.
     pub min_knee_deg: Option<f64>,
+    /// Least peak assisted hip flexion over the cycle [deg]; `None`: no lower bound. Why: on
+    /// the compliant model the knee rose towards Table 2's only with the hip (gait (3) to (4)
+    /// of docs/RESULTS.md: hip 26° → 34°, knee 33.5° → 53.6°); asked for the knee alone from
+    /// the designed gait (7), the design held the hip at 24–25° and ran into |u3|.
+    pub min_hip_deg: Option<f64>,
     /// Least prominence [BW] of the second hump of each leg's vertical GRF over its stance
     /// (`metrics::second_prominence`: the lower hump above the valley between the two);
     /// `None`: no requirement. The reports count a hump from 0.1 BW (`vertical_grf_peaks`).
@@ -211,6 +221,7 @@ impl Default for DesignSettings {
             stability_margin: 0.1,
             min_grf_bw: 0.0,
             min_trailing_grf_bw: 0.05,
+            min_friction_margin_bw: 0.0,
             min_clearance_m: 0.01,
             clearance_window: [0.25, 0.75],
             min_touchdown_speed_m_s: 0.05,
@@ -221,6 +232,7 @@ impl Default for DesignSettings {
             max_torque_nm: 100.0,
             max_knee_deg: 75.0,
             min_knee_deg: None,
+            min_hip_deg: None,
             min_second_hump_bw: None,
             max_hip_deg: 40.0,
             max_step_asymmetry_m: 0.05,
@@ -279,6 +291,7 @@ impl DesignSettings {
             ("stability_margin", s.stability_margin),
             ("min_grf_bw", s.min_grf_bw),
             ("min_trailing_grf_bw", s.min_trailing_grf_bw),
+            ("min_friction_margin_bw", s.min_friction_margin_bw),
             ("min_clearance_m", s.min_clearance_m),
             ("min_touchdown_speed_m_s", s.min_touchdown_speed_m_s),
             ("min_landing_rdd_m_s2", s.min_landing_rdd_m_s2),
@@ -393,6 +406,9 @@ pub fn constraint_names(s: &DesignSettings) -> (Vec<&'static str>, Vec<&'static 
     ];
     if s.min_knee_deg.is_some() {
         ineq.push("least peak knee flexion");
+    }
+    if s.min_hip_deg.is_some() {
+        ineq.push("least peak hip flexion");
     }
     if s.min_second_hump_bw.is_some() {
         ineq.extend(["second GRF hump assisted", "second GRF hump unassisted"]);
@@ -687,8 +703,8 @@ impl GaitDesign {
             } - rho,
             fin(min_grf[0]) - s.min_grf_bw,
             fin(min_grf[1]) - s.min_grf_bw,
-            fin(friction[0]),
-            fin(friction[1]),
+            fin(friction[0]) - s.min_friction_margin_bw,
+            fin(friction[1]) - s.min_friction_margin_bw,
             (fin(clearance) - s.min_clearance_m) * 10.0,
             -tda.foot_vy_m_s - s.min_touchdown_speed_m_s,
             -tdu.foot_vy_m_s - s.min_touchdown_speed_m_s,
@@ -710,6 +726,10 @@ impl GaitDesign {
             // row bounds the true peak from below
             let lower = peak_knee_deg - (cyc.len() as f64).ln() / ANGLE_KS_PER_DEG;
             ineq.push((lower - k) / 10.0);
+        }
+        if let Some(h) = s.min_hip_deg {
+            let lower = peak_hip_deg - (cyc.len() as f64).ln() / ANGLE_KS_PER_DEG;
+            ineq.push((lower - h) / 10.0);
         }
         if let Some(h) = s.min_second_hump_bw {
             for assisted in [true, false] {
