@@ -480,6 +480,17 @@ fn the_recorded_compliant_gaits_are_periodic_physical_and_stable() {
             54.60,
             0.9634,
         ),
+        // gait (8) redesigned 5 % inside the compliant sole's impulse allowance
+        // (docs/results/knee_both.toml): the set-point map contracts too (the next test)
+        (
+            "designed_compliant_0865_knee_both_gait.json",
+            0.8650,
+            0.4457,
+            116.45,
+            64.77,
+            54.65,
+            0.9733,
+        ),
     ] {
         let (g, again) = reevaluated(&format!("../docs/results/{file}"));
         assert_eq!(g.model.touchdown, TouchdownModel::Compliant, "{file}");
@@ -720,6 +731,73 @@ fn the_set_point_map_of_the_gait_designed_for_both_contracts() {
     let j = jacobian(&mut |v: &[f64]| sim.return_map(v), &x, &opts).unwrap();
     let rho = spectrum(&j).1;
     assert!((rho - 0.980).abs() < 1e-3, "set-point ρ {rho}");
+}
+
+/// The knee gait 5 % inside the impulse allowance (docs/RESULTS.md, "Near gait (8), knee gaits
+/// on which the set-point map contracts too"): the continuous set-point controller walks its
+/// cycle from the fixed point (P(x*) − x* measured 1e-5) and its map contracts, ρ 0.911 —
+/// where the knee gaits of the chain had ρ_sp 5.3. Under impulses of 1e-5 … 6e-5 BW·s (all the
+/// coordination controller survives) both gain speed in proportion, coordination with its
+/// cadence rising and its step length nearly kept (+0.043 % and +0.047 % at 6e-5 BW·s), set
+/// point mostly by step length (+0.016 % and +0.11 %), and set point gains more (1.13 against
+/// 0.79 mm/s): the thesis's cadence pattern, not its ranking.
+#[test]
+fn on_the_knee_gait_inside_the_impulse_allowance_both_maps_contract() {
+    use gaitlab_fit::biped::{Dynamics, Simulator};
+    use gaitlab_fit::control::Controller;
+    use gaitlab_fit::poincare::{NewtonOptions, jacobian, spectrum};
+    use gaitlab_fit::scenario::ControllerKind;
+    use gaitlab_fit::scenario::speed::{SpeedSettings, run_speed};
+    let g = load("../docs/results/designed_compliant_0865_knee_both_gait.json");
+    assert!(g.metrics.peak_knee_deg > 0.75 * 62.2 && g.spectral_radius < 0.98);
+    let dy = Dynamics::new(g.model);
+    let x = g.fixed_point;
+    let ctrl = Controller::SetPoint(g.setpoint_controller(None).unwrap());
+    let sim = Simulator::new(&dy, &ctrl, g.run_options());
+    let miss = sim
+        .return_map(&x)
+        .unwrap()
+        .iter()
+        .zip(&x)
+        .map(|(a, b)| (a - b).abs())
+        .fold(0.0, f64::max);
+    assert!(miss < 3e-5, "P(x*) − x* = {miss:e}");
+    let opts = NewtonOptions {
+        fd_rel: 1e-5,
+        ..NewtonOptions::default()
+    };
+    let j = jacobian(&mut |v: &[f64]| sim.return_map(v), &x, &opts).unwrap();
+    let rho = spectrum(&j).1;
+    assert!((rho - 0.911).abs() < 2e-3, "set-point ρ {rho}");
+    let settings = SpeedSettings {
+        impulses_bw_s: vec![0.0, 6e-5],
+        ..SpeedSettings::default()
+    };
+    let r = run_speed(&g, &settings).unwrap();
+    let run = |c: ControllerKind, k: usize| {
+        let v: Vec<_> = r.runs.iter().filter(|x| x.controller == c).collect();
+        assert!(v[k].survived, "{c:?} at {}", v[k].impulse_bw_s);
+        (
+            v[k].delta_speed_m_s.unwrap(),
+            v[k].cadence_steps_min.unwrap(),
+            v[k].step_length_m.unwrap(),
+        )
+    };
+    let change = |c: ControllerKind| {
+        let ((_, c0, l0), (dv, c1, l1)) = (run(c, 0), run(c, 1));
+        (dv, c1 / c0 - 1.0, l1 / l0 - 1.0)
+    };
+    let (co_dv, co_cad, co_step) = change(ControllerKind::Coordination);
+    let (sp_dv, sp_cad, sp_step) = change(ControllerKind::Setpoint);
+    let near = |what: &str, got: f64, want: f64, tol: f64| {
+        assert!((got - want).abs() < tol, "{what}: {got:e} vs {want:e}")
+    };
+    near("coordination Δspeed", co_dv, 0.79e-3, 0.02e-3);
+    near("set-point Δspeed", sp_dv, 1.13e-3, 0.02e-3);
+    near("coordination Δcadence", co_cad, 4.3e-4, 0.2e-4);
+    near("coordination Δstep", co_step, 4.7e-4, 0.2e-4);
+    near("set-point Δcadence", sp_cad, 1.6e-4, 0.2e-4);
+    near("set-point Δstep", sp_step, 1.1e-3, 0.05e-3);
 }
 
 /// Scenarios I and II on gait (6), the one nominal gait both controllers walk (docs/RESULTS.md
