@@ -44,42 +44,42 @@ fn encode_and_decode_are_inverse_on_the_free_coefficients() {
     assert_eq!(x, Coordination::REFERENCE_SECTION);
 }
 
+/// One design evaluation at the rigid default guess with these settings (Table 1, the default
+/// gains): the inequality rows, their names, and the evaluated cycle's metrics.
+fn rows_at_default_guess(
+    s: DesignSettings,
+) -> (Vec<f64>, Vec<&'static str>, gaitlab_fit::gait::GaitMetrics) {
+    let p = GaitDesign::new(BipedParams::default(), Gains::default(), s);
+    let pt = p.point(&default_guess()).unwrap();
+    let (_, names) = constraint_names(&p.settings);
+    assert_eq!(pt.value.ineq.len(), names.len());
+    let m = gaitlab_fit::gait::cycle_metrics(&pt.run.samples, &pt.run.steps).unwrap();
+    (pt.value.ineq, names, m)
+}
+
 /// `min_knee_deg` adds one row, "least peak knee flexion" = (lower bound of the peak knee
 /// flexion − min) / 10, last among the inequalities: at one point two bounds 80° apart give
 /// rows exactly 8 apart, and the lower bound sits below the gait's measured peak knee by at
 /// most the KS aggregate's ln(n)/5 (n samples of the cycle), here ≤ 1.6°.
 #[test]
 fn a_knee_flexion_bound_adds_one_row_with_its_value() {
-    let z = default_guess();
-    let row = |k: f64| {
-        let p = GaitDesign::new(
-            BipedParams::default(),
-            Gains::default(),
-            DesignSettings {
-                min_knee_deg: Some(k),
-                ..DesignSettings::default()
-            },
-        );
-        let (_, names) = constraint_names(&p.settings);
-        assert_eq!(names.last(), Some(&"least peak knee flexion"));
-        let pt = p.point(&z).unwrap();
-        assert_eq!(pt.value.ineq.len(), names.len());
-        let m = gaitlab_fit::gait::cycle_metrics(&pt.run.samples, &pt.run.steps).unwrap();
-        (*pt.value.ineq.last().unwrap(), m.peak_knee_deg)
+    let knee = |k: f64| {
+        rows_at_default_guess(DesignSettings {
+            min_knee_deg: Some(k),
+            ..DesignSettings::default()
+        })
     };
-    let ((lo, peak), (hi, _)) = (row(10.0), row(90.0));
+    let ((lo, names, m), (hi, _, _)) = (knee(10.0), knee(90.0));
+    assert_eq!(names.last(), Some(&"least peak knee flexion"));
+    let (lo, hi) = (*lo.last().unwrap(), *hi.last().unwrap());
     assert!(((lo - hi) - 8.0).abs() < 1e-12, "{lo} {hi}");
-    let lower = 10.0 * lo + 10.0;
+    let (lower, peak) = (10.0 * lo + 10.0, m.peak_knee_deg);
     assert!(
         lower <= peak && peak - lower < 1.6,
         "lower {lower} peak {peak}"
     );
     let (_, without) = constraint_names(&DesignSettings::default());
-    let with = DesignSettings {
-        min_knee_deg: Some(1.0),
-        ..DesignSettings::default()
-    };
-    assert_eq!(constraint_names(&with).1.len(), without.len() + 1);
+    assert_eq!(names.len(), without.len() + 1);
 }
 
 /// `min_hip_deg` adds the row "least peak hip flexion" the same way, after the knee's: two
@@ -88,74 +88,47 @@ fn a_knee_flexion_bound_adds_one_row_with_its_value() {
 /// comes first and keeps its value.
 #[test]
 fn a_hip_flexion_bound_adds_one_row_after_the_knee_s() {
-    let z = default_guess();
-    let point = |knee: Option<f64>, hip: f64| {
-        let p = GaitDesign::new(
-            BipedParams::default(),
-            Gains::default(),
-            DesignSettings {
-                min_knee_deg: knee,
-                min_hip_deg: Some(hip),
-                ..DesignSettings::default()
-            },
-        );
-        let (_, names) = constraint_names(&p.settings);
-        assert_eq!(names.last(), Some(&"least peak hip flexion"));
-        let pt = p.point(&z).unwrap();
-        assert_eq!(pt.value.ineq.len(), names.len());
-        let m = gaitlab_fit::gait::cycle_metrics(&pt.run.samples, &pt.run.steps).unwrap();
-        (pt.value.ineq, m.peak_hip_deg)
+    let with = |knee: Option<f64>, hip: Option<f64>| {
+        rows_at_default_guess(DesignSettings {
+            min_knee_deg: knee,
+            min_hip_deg: hip,
+            ..DesignSettings::default()
+        })
     };
-    let ((lo, peak), (hi, _)) = (point(None, 10.0), point(None, 50.0));
+    let ((lo, names, m), (hi, _, _)) = (with(None, Some(10.0)), with(None, Some(50.0)));
+    assert_eq!(names.last(), Some(&"least peak hip flexion"));
     let (lo, hi) = (*lo.last().unwrap(), *hi.last().unwrap());
     assert!(((lo - hi) - 4.0).abs() < 1e-12, "{lo} {hi}");
-    let lower = 10.0 * lo + 10.0;
+    let (lower, peak) = (10.0 * lo + 10.0, m.peak_hip_deg);
     assert!(
         lower <= peak && peak - lower < 1.6,
         "lower {lower} peak {peak}"
     );
-    let (both, _) = point(Some(20.0), 10.0);
+    let ((both, names, _), (knee_only, _, _)) =
+        (with(Some(20.0), Some(10.0)), with(Some(20.0), None));
     let n = both.len();
-    assert!((both[n - 1] - lo).abs() < 1e-12);
-    let knee_only = GaitDesign::new(
-        BipedParams::default(),
-        Gains::default(),
-        DesignSettings {
-            min_knee_deg: Some(20.0),
-            ..DesignSettings::default()
-        },
-    )
-    .point(&z)
-    .unwrap()
-    .value
-    .ineq;
+    assert_eq!(
+        &names[n - 2..],
+        &["least peak knee flexion", "least peak hip flexion"]
+    );
     assert_eq!(knee_only.len(), n - 1);
+    assert!((both[n - 1] - lo).abs() < 1e-12);
     assert!((both[n - 2] - knee_only[n - 2]).abs() < 1e-12);
 }
 
 /// `min_friction_margin_bw` moves both friction rows by exactly its value and nothing else.
 #[test]
 fn a_friction_margin_shifts_both_friction_rows_by_itself() {
-    let z = default_guess();
-    let rows = |m: f64| {
-        let p = GaitDesign::new(
-            BipedParams::default(),
-            Gains::default(),
-            DesignSettings {
-                min_friction_margin_bw: m,
-                ..DesignSettings::default()
-            },
-        );
-        p.point(&z).unwrap().value.ineq
+    let margin = |m: f64| {
+        rows_at_default_guess(DesignSettings {
+            min_friction_margin_bw: m,
+            ..DesignSettings::default()
+        })
     };
-    let (_, names) = constraint_names(&DesignSettings::default());
-    let (a, b) = (rows(0.0), rows(0.05));
+    let ((a, names, _), (b, _, _)) = (margin(0.0), margin(0.05));
+    let friction = |name: &str| name.starts_with("friction ");
     for (k, name) in names.iter().enumerate() {
-        let shift = if name.starts_with("friction ") {
-            0.05
-        } else {
-            0.0
-        };
+        let shift = if friction(name) { 0.05 } else { 0.0 };
         assert!(
             ((a[k] - b[k]) - shift).abs() < 1e-12,
             "{name}: {} {}",
@@ -163,10 +136,7 @@ fn a_friction_margin_shifts_both_friction_rows_by_itself() {
             b[k]
         );
     }
-    assert_eq!(
-        names.iter().filter(|n| n.starts_with("friction ")).count(),
-        2
-    );
+    assert_eq!(names.iter().filter(|n| friction(n)).count(), 2);
 }
 
 /// The set-point row (`setpoint_stability_margin`): last of the inequalities, named, linear in
@@ -406,8 +376,8 @@ fn the_recorded_stable_gait_is_periodic_physical_and_stable() {
 fn the_recorded_compliant_gaits_are_periodic_physical_and_stable() {
     use gaitlab_fit::biped::TouchdownModel;
     // file, speed m/s, step m, cadence steps/min, stance %, peak knee flexion deg, the
-    // stability bound it was designed to (ρ itself, or (Σ|λ|¹⁶)^{1/16} for gaits (5) and (6)),
-    // which the design ended on, or for gait (8) the ρ it ended on below its bound
+    // stability bound it was designed to and ended on (ρ itself, or (Σ|λ|¹⁶)^{1/16} for gaits
+    // (5) and (6)), or for the last two, which ended below their bound 0.98, their ρ
     for (file, speed, step, cadence, stance, knee, rho) in [
         (
             "stable_compliant_096_gait.json",
@@ -481,7 +451,8 @@ fn the_recorded_compliant_gaits_are_periodic_physical_and_stable() {
             0.9634,
         ),
         // gait (8) redesigned 5 % inside the compliant sole's impulse allowance
-        // (docs/results/knee_both.toml): the set-point map contracts too (the next test)
+        // (docs/results/knee_both.toml); its set-point map contracts too
+        // (`on_the_knee_gait_inside_the_impulse_allowance_both_maps_contract`)
         (
             "designed_compliant_0865_knee_both_gait.json",
             0.8650,

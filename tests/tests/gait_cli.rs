@@ -372,7 +372,7 @@ fn outputs_never_go_into_a_session_folder_or_over_the_start_gait() {
 /// the ground in mid-swing) with the documented settings (fit/models/compliant_design.toml) to a
 /// gait near Table 2. Checked from the written file by gaitlab_fit alone — a fresh Newton
 /// solve of the fixed point and a fresh Jacobian, with the contact checks on: periodic to 1e-9,
-/// spectral radius within the design's bound 0.98 (< 1), every torque under 100 N m, two
+/// spectral radius within the design's bound 0.98 (< 1), every torque within 100 N m, two
 /// vertical-GRF humps on each side, and speed, step, cadence, stance, hip and knee within the
 /// issue's tolerances of Table 2 (5 %, 15 %, 15 %, 15 %, 25 %, 25 %): gait (8) of
 /// docs/RESULTS.md, whose cadence (+14.6 %) is the closest to its tolerance. About 25 s on two
