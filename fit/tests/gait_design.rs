@@ -667,6 +667,39 @@ fn the_stability_measures_are_read_by_their_documented_names() {
     }
 }
 
+/// The largest miss |P(x*) − x*| of a gait's own set-point controller (`rate`: its hold,
+/// `None` continuous) started on the gait's fixed point.
+fn setpoint_miss(g: &gaitlab_fit::gait::Gait, rate: Option<f64>) -> f64 {
+    use gaitlab_fit::biped::{Dynamics, Simulator};
+    use gaitlab_fit::control::Controller;
+    let dy = Dynamics::new(g.model);
+    let ctrl = Controller::SetPoint(g.setpoint_controller(rate).unwrap());
+    let sim = Simulator::new(&dy, &ctrl, g.run_options());
+    let x = g.fixed_point;
+    let p = sim.return_map(&x).unwrap();
+    p.iter()
+        .zip(&x)
+        .map(|(a, b)| (a - b).abs())
+        .fold(0.0, f64::max)
+}
+
+/// The spectral radius of a gait's continuous set-point map at its fixed point (forward
+/// differences of relative step 1e-5).
+fn setpoint_rho(g: &gaitlab_fit::gait::Gait) -> f64 {
+    use gaitlab_fit::biped::{Dynamics, Simulator};
+    use gaitlab_fit::control::Controller;
+    use gaitlab_fit::poincare::{NewtonOptions, jacobian};
+    let dy = Dynamics::new(g.model);
+    let ctrl = Controller::SetPoint(g.setpoint_controller(None).unwrap());
+    let sim = Simulator::new(&dy, &ctrl, g.run_options());
+    let opts = NewtonOptions {
+        fd_rel: 1e-5,
+        ..NewtonOptions::default()
+    };
+    let j = jacobian(&mut |v: &[f64]| sim.return_map(v), &g.fixed_point, &opts).unwrap();
+    spectrum(&j).1
+}
+
 /// Gait (6), designed with the set-point controller's return map bounded as well
 /// (`setpoint_stability_margin`, docs/RESULTS.md "Both controllers on one gait"): from its
 /// fixed point the continuous set-point controller walks the gait's own cycle (held at 1 kHz
@@ -674,33 +707,12 @@ fn the_stability_measures_are_read_by_their_documented_names() {
 /// of relative step 1e-5; the probe `setpoint_spectrum` gives 0.980 at 1e-4 and 1e-5 too).
 #[test]
 fn the_set_point_map_of_the_gait_designed_for_both_contracts() {
-    use gaitlab_fit::biped::{Dynamics, Simulator};
-    use gaitlab_fit::control::Controller;
-    use gaitlab_fit::poincare::{NewtonOptions, jacobian, spectrum};
     let g = load("../docs/results/stable_both_087_gait.json");
-    let dy = Dynamics::new(g.model);
-    let x = g.fixed_point;
-    let residual = |rate: Option<f64>| {
-        let ctrl = Controller::SetPoint(g.setpoint_controller(rate).unwrap());
-        let sim = Simulator::new(&dy, &ctrl, g.run_options());
-        let p = sim.return_map(&x).unwrap();
-        p.iter()
-            .zip(&x)
-            .map(|(a, b)| (a - b).abs())
-            .fold(0.0, f64::max)
-    };
     // measured 9.4e-6 (the path fit carried through a cycle) and 8.1e-3
-    let (continuous, held) = (residual(None), residual(Some(1000.0)));
+    let (continuous, held) = (setpoint_miss(&g, None), setpoint_miss(&g, Some(1000.0)));
     assert!(continuous < 3e-5, "continuous: P(x*) − x* = {continuous:e}");
     assert!(held > 3e-3, "held at 1 kHz: P(x*) − x* = {held:e}");
-    let ctrl = Controller::SetPoint(g.setpoint_controller(None).unwrap());
-    let sim = Simulator::new(&dy, &ctrl, g.run_options());
-    let opts = NewtonOptions {
-        fd_rel: 1e-5,
-        ..NewtonOptions::default()
-    };
-    let j = jacobian(&mut |v: &[f64]| sim.return_map(v), &x, &opts).unwrap();
-    let rho = spectrum(&j).1;
+    let rho = setpoint_rho(&g);
     assert!((rho - 0.980).abs() < 1e-3, "set-point ρ {rho}");
 }
 
@@ -714,31 +726,14 @@ fn the_set_point_map_of_the_gait_designed_for_both_contracts() {
 /// 0.79 mm/s): the thesis's cadence pattern, not its ranking.
 #[test]
 fn on_the_knee_gait_inside_the_impulse_allowance_both_maps_contract() {
-    use gaitlab_fit::biped::{Dynamics, Simulator};
-    use gaitlab_fit::control::Controller;
-    use gaitlab_fit::poincare::{NewtonOptions, jacobian, spectrum};
+    use gaitlab_fit::gait::design::table2;
     use gaitlab_fit::scenario::ControllerKind;
     use gaitlab_fit::scenario::speed::{SpeedSettings, run_speed};
     let g = load("../docs/results/designed_compliant_0865_knee_both_gait.json");
-    assert!(g.metrics.peak_knee_deg > 0.75 * 62.2 && g.spectral_radius < 0.98);
-    let dy = Dynamics::new(g.model);
-    let x = g.fixed_point;
-    let ctrl = Controller::SetPoint(g.setpoint_controller(None).unwrap());
-    let sim = Simulator::new(&dy, &ctrl, g.run_options());
-    let miss = sim
-        .return_map(&x)
-        .unwrap()
-        .iter()
-        .zip(&x)
-        .map(|(a, b)| (a - b).abs())
-        .fold(0.0, f64::max);
+    assert!(g.metrics.peak_knee_deg > 0.75 * table2::PEAK_KNEE_DEG && g.spectral_radius < 0.98);
+    let miss = setpoint_miss(&g, None);
     assert!(miss < 3e-5, "P(x*) − x* = {miss:e}");
-    let opts = NewtonOptions {
-        fd_rel: 1e-5,
-        ..NewtonOptions::default()
-    };
-    let j = jacobian(&mut |v: &[f64]| sim.return_map(v), &x, &opts).unwrap();
-    let rho = spectrum(&j).1;
+    let rho = setpoint_rho(&g);
     assert!((rho - 0.911).abs() < 2e-3, "set-point ρ {rho}");
     let settings = SpeedSettings {
         impulses_bw_s: vec![0.0, 6e-5],

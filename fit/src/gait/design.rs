@@ -721,15 +721,16 @@ impl GaitDesign {
             (s.max_knee_deg - peak_knee_deg) / 10.0,
             (s.max_hip_deg - peak_hip_deg) / 10.0,
         ];
-        if let Some(k) = s.min_knee_deg {
-            // the KS aggregate is within ln(n)/k above the true peak: subtract that so the
-            // row bounds the true peak from below
-            let lower = peak_knee_deg - (cyc.len() as f64).ln() / ANGLE_KS_PER_DEG;
-            ineq.push((lower - k) / 10.0);
-        }
-        if let Some(h) = s.min_hip_deg {
-            let lower = peak_hip_deg - (cyc.len() as f64).ln() / ANGLE_KS_PER_DEG;
-            ineq.push((lower - h) / 10.0);
+        // The KS aggregate is within ln(n)/k above the true peak: the least-peak rows subtract
+        // that, so they bound the true peak from below.
+        let ks_slack_deg = (cyc.len() as f64).ln() / ANGLE_KS_PER_DEG;
+        for (least, peak) in [
+            (s.min_knee_deg, peak_knee_deg),
+            (s.min_hip_deg, peak_hip_deg),
+        ] {
+            if let Some(least) = least {
+                ineq.push((peak - ks_slack_deg - least) / 10.0);
+            }
         }
         if let Some(h) = s.min_second_hump_bw {
             for assisted in [true, false] {
@@ -1052,8 +1053,9 @@ const RESTORE_ITERATIONS: usize = 30;
 /// patterns ([`super::nested`]), in two phases: (1) everything but NEC2; (2) if the gait found
 /// has a spectral radius above 1 − margin, or a set-point margin is set, again from there with
 /// NEC2 (and the set-point row) imposed. Phase 1 exists because the stability bound is far more
-/// curved than the other functions away from feasibility (measured: it moved by 0.25 over a step of 1e-3 where the
-/// linearisation predicted 3e-6) and stalled the line search when imposed from the start.
+/// curved than the other functions away from feasibility (measured: it moved by 0.25 over a
+/// step of 1e-3 where the linearisation predicted 3e-6) and stalled the line search when
+/// imposed from the start.
 /// The returned `sqp.x` (and an infeasible stop's `z`) is the full vector: fixed point and
 /// patterns.
 pub fn design(
