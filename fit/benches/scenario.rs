@@ -130,7 +130,7 @@ fn gait6_every_point_surviving_grid() {
     let g = gait6();
     let dy = Dynamics::new(g.model);
     let s = StabilizationSettings::default();
-    let ctrls = controllers(g, s.setpoint_rate_hz).unwrap();
+    let ctrls = controllers(g, s.setpoint_rate_hz, s.setpoint_metric_tau_s).unwrap();
     let walked: usize = (0..2 * 31 * 31)
         .into_par_iter()
         .map(|i| {
@@ -148,7 +148,8 @@ fn gait6_surviving_point(bencher: divan::Bencher, which: &str) {
     let g = gait6();
     let dy = Dynamics::new(g.model);
     let s = StabilizationSettings::default();
-    let [coordination, setpoint] = controllers(g, s.setpoint_rate_hz).unwrap();
+    let [coordination, setpoint] =
+        controllers(g, s.setpoint_rate_hz, s.setpoint_metric_tau_s).unwrap();
     let (kind, ctrl) = if which == "coordination" {
         coordination
     } else {

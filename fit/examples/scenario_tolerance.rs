@@ -15,7 +15,7 @@ fn main() {
         .expect("usage: scenario_tolerance GAIT.json");
     let g = Gait::load(std::path::Path::new(&path)).unwrap_or_else(|e| panic!("{e}"));
     let dy = Dynamics::new(g.model);
-    let ctrls = controllers(&g, SETPOINT_RATE_HZ).expect("controllers");
+    let ctrls = controllers(&g, SETPOINT_RATE_HZ, None).expect("controllers");
     // every 4th hip value × every 3rd knee value of the default grid: 8 × 11 = 88 points
     let hips: Vec<f64> = (0..8).map(|k| -100.0 + 20.0 * k as f64).collect();
     let knees: Vec<f64> = (0..11).map(|k| -45.0 + 9.0 * k as f64).collect();

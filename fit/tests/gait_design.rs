@@ -225,6 +225,8 @@ fn from_a_feasible_start_the_design_returns_a_physical_periodic_gait() {
         max_step_asymmetry_m: 1.0,
         impose_stability: false,
         max_iterations: 3,
+        // without the set-point row it only travels to gait.json
+        setpoint_metric_tau_s: Some(0.03),
         ..DesignSettings::default()
     };
     let mut p = GaitDesign::new(BipedParams::default(), Gains::default(), settings);
@@ -238,6 +240,7 @@ fn from_a_feasible_start_the_design_returns_a_physical_periodic_gait() {
     )
     .unwrap();
     let g = &out.gait;
+    assert_eq!(g.setpoint_metric_tau_s, Some(0.03));
     // periodic to the 1e-9, evaluated with the physical contact checks on
     assert!(g.contact_checks);
     assert!(g.fixed_point_residual <= 1e-9, "{}", g.fixed_point_residual);
@@ -653,6 +656,25 @@ fn a_wider_stability_margin_widens_the_coordination_basin() {
 }
 
 /// The design settings' stability measures parse by the names docs/outputs.md gives them.
+#[test]
+fn a_set_point_metric_must_be_a_finite_non_negative_time() {
+    for (tau, ok) in [
+        (Some(0.007), true),
+        (Some(0.0), true),
+        (None, true),
+        (Some(-0.01), false),
+    ] {
+        let s = DesignSettings {
+            setpoint_metric_tau_s: tau,
+            ..DesignSettings::default()
+        };
+        match s.validate() {
+            Ok(()) => assert!(ok, "{tau:?} accepted"),
+            Err((field, _)) => assert!(!ok && field == "setpoint_metric_tau_s", "{tau:?}: {field}"),
+        }
+    }
+}
+
 #[test]
 fn the_stability_measures_are_read_by_their_documented_names() {
     use gaitlab_fit::gait::design::StabilityMeasure;

@@ -156,6 +156,9 @@ fn speed_reports_runs_fits_and_failures() {
     assert_eq!(j["scenario"], "speed");
     assert_eq!(j["settings"]["push_off_from_step"], 4);
     assert_eq!(j["settings"]["steady_steps"], 10);
+    // the set point's metric: no flag, no τ in G3's gait.json, so ε·Kd/Kp = 0.1 × 2 / 1 s
+    assert!(j["settings"]["setpoint_metric_tau_s"].is_null());
+    assert_eq!(j["gait"]["setpoint_metric_tau_s"], 0.2);
     assert!(j["fit_note"].as_str().unwrap().contains("left out"));
     let runs = j["runs"].as_array().unwrap();
     assert_eq!(runs.len(), 4);
@@ -265,6 +268,24 @@ fn a_bad_gait_is_a_clear_input_error() {
         err.contains("hip_dev_pct") && err.contains("contain 0"),
         "{err}"
     );
+    // so does a negative set-point metric
+    let o = gaitlab(&[
+        "scenario",
+        "speed",
+        "--gait",
+        &g3(),
+        "--out",
+        out.to_str().unwrap(),
+        "--setpoint-metric-tau-s=-0.5",
+        "--quiet",
+    ]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert!(
+        err.contains("setpoint_metric_tau_s") && err.contains("τ ≥ 0"),
+        "{err}"
+    );
+    assert!(!out.exists(), "nothing is written for a bad setting");
 }
 
 #[test]

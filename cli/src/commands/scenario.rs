@@ -47,6 +47,11 @@ pub struct Common {
     /// 1000); without it the set point is continuous.
     #[arg(long)]
     pub setpoint_rate_hz: Option<f64>,
+    /// τ of the set-point controller's nearest-point metric |Δq|² + τ²|Δq̇|², s (0: the
+    /// thesis's eq. 59, position alone); without it the gait's `setpoint_metric_tau_s`, else
+    /// ε·Kd/Kp (docs/MODEL.md choice 13).
+    #[arg(long)]
+    pub setpoint_metric_tau_s: Option<f64>,
     /// Threads (default: all cores).
     #[arg(long)]
     pub jobs: Option<usize>,
@@ -269,6 +274,7 @@ fn stabilization(a: &StabilizationArgs) -> Result<Outcome, Failure> {
         knee_dev_deg: parse_axis("knee-range", &a.knee_range)?,
         torque_limit_nm: a.torque_limit_nm,
         setpoint_rate_hz: c.setpoint_rate_hz,
+        setpoint_metric_tau_s: c.setpoint_metric_tau_s,
         tolerance: a.tolerance,
         start_below_ground: a.start_below_ground.into(),
     };
@@ -332,6 +338,7 @@ fn speed(a: &SpeedArgs) -> Result<Outcome, Failure> {
         push_off_from_step: a.from_step,
         steady_steps: a.steady_steps,
         setpoint_rate_hz: c.setpoint_rate_hz,
+        setpoint_metric_tau_s: c.setpoint_metric_tau_s,
         tolerance: a.tolerance,
     };
     check_out(
@@ -387,7 +394,10 @@ fn speed(a: &SpeedArgs) -> Result<Outcome, Failure> {
 /// The set-point controller's own return map at the gait's fixed point: above 1 it drifts off
 /// the nominal gait even undeviated, which explains its failures better than any grid point.
 fn print_setpoint_map(gait: &gaitlab_fit::scenario::GaitInfo, rate_hz: Option<f64>) {
-    let how = rate_hz.map_or("continuous".to_string(), |r| format!("held at {r} Hz"));
+    let mut how = rate_hz.map_or("continuous".to_string(), |r| format!("held at {r} Hz"));
+    if let Some(t) = gait.setpoint_metric_tau_s {
+        how.push_str(&format!(", metric τ {t} s"));
+    }
     match gait.setpoint_spectral_radius {
         Some(rho) if rho >= 1.0 => println!(
             "set-point map ({how}): spectral radius {rho:.3} at the gait's fixed point — unstable, the set-point controller leaves even the undeviated gait"

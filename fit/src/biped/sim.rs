@@ -1582,6 +1582,7 @@ mod tests {
                 gains: Gains::default(),
                 rate_hz,
                 torque_limit_nm: None,
+                metric_tau_s: None,
             });
             let r = Simulator::new(&dy, &sp, RunOptions::prototype())
                 .run(&Coordination::REFERENCE_SECTION);

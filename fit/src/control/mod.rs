@@ -396,9 +396,30 @@ pub struct SetPoint {
     /// Optional torque limit [N m].
     #[serde(default)]
     pub torque_limit_nm: Option<f64>,
+    /// τ [s] of the nearest-point metric ‖q_c − Q_d‖² + τ²‖q̇_c − V_d‖² ([`Self::metric_tau_s`]).
+    /// `None`: ε·Kd/Kp, the PD law's own time constant (docs/MODEL.md choice 13); towards 0
+    /// the thesis's eq. 59, nearest in position alone.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub metric_tau_s: Option<f64>,
+}
+
+/// The set point's default metric τ = ε·Kd/Kp [s] (docs/MODEL.md choice 13).
+pub fn default_metric_tau_s(g: &Gains) -> f64 {
+    g.epsilon * g.kd / g.kp
+}
+
+/// Check a set-point metric τ: finite and ≥ 0 [s].
+pub fn valid_metric_tau_s(tau_s: f64) -> bool {
+    tau_s.is_finite() && tau_s >= 0.0
 }
 
 impl SetPoint {
+    /// The τ [s] the nearest point is taken with: `metric_tau_s`, or ε·Kd/Kp without one.
+    pub fn metric_tau_s(&self) -> f64 {
+        self.metric_tau_s
+            .unwrap_or_else(|| default_metric_tau_s(&self.gains))
+    }
+
     /// The set-point controller of a nominal gait (thesis eqs. 56–58): its recorded samples of
     /// the assisted swing (AS: hip q3, knee q4) and the unassisted swing (US: hip φ_U − φ_A),
     /// with velocities from the recorded rates and accelerations by central differences.
@@ -454,6 +475,7 @@ impl SetPoint {
             gains,
             rate_hz,
             torque_limit_nm: None,
+            metric_tau_s: None,
         }
     }
 }
@@ -545,7 +567,7 @@ impl Controller {
                     &s.unassisted
                 };
                 let g = s.gains;
-                let tau_s = g.epsilon * g.kd / g.kp;
+                let tau_s = s.metric_tau_s();
                 let sp =
                     match s.rate_hz {
                         Some(_) => {
@@ -656,5 +678,30 @@ mod tests {
         // a point already passed is not gone back to
         assert_eq!(n.track(&n.q[up], &n.v[up], 1, 0.2, 400).unwrap(), 400);
         assert_eq!(n.track(&n.q[0], &n.v[0], 1, 0.2, n.q.len()), None);
+    }
+
+    #[test]
+    fn the_metric_s_tau_decides_which_branch_a_descending_state_takes() {
+        // at the up-branch's position q(0.2) but descending as at t = 0.3: nearest in position
+        // alone (τ = 0, the thesis's eq. 59) the walk from the start stops at t = 0.2, where the
+        // position distance is 0 and then grows; with τ = 0.2 s the velocity gap keeps it
+        // walking to t = 0.3, where both match
+        let n = turning_path();
+        let (q, v) = (n.q[200], n.v[300]);
+        assert_eq!(n.track(&q, &v, 1, 0.0, 0), Some(200));
+        assert_eq!(n.track(&q, &v, 1, 0.2, 0), Some(300));
+        // the controller's τ: its own, else ε·Kd/Kp (default gains: 0.1 × 2 / 1 s)
+        let mut sp = SetPoint {
+            assisted: n.clone(),
+            unassisted: n,
+            gains: Gains::default(),
+            rate_hz: Some(1000.0),
+            torque_limit_nm: None,
+            metric_tau_s: None,
+        };
+        assert_eq!(sp.metric_tau_s(), 0.2);
+        sp.metric_tau_s = Some(0.0);
+        assert_eq!(sp.metric_tau_s(), 0.0);
+        assert!(!valid_metric_tau_s(-1e-3) && !valid_metric_tau_s(f64::NAN));
     }
 }

@@ -167,6 +167,10 @@ pub struct SetPointExport {
     pub rate_hz: f64,
     /// Kp, Kd, ε (the coordination controller's).
     pub gains: Gains,
+    /// τ [s] of the nearest-point metric: the gait's `setpoint_metric_tau_s`; absent (the
+    /// gait has none): ε·Kd/Kp.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub metric_tau_s: Option<f64>,
     /// Sampling period of the nominal cycle the points come from [s].
     pub nominal_sample_period_s: f64,
     /// Assisted swing (assisted hip, assisted knee).
@@ -299,7 +303,7 @@ const COORDINATION_LAW: &str = "Virtual constraints y = q_c - h_d(s(theta)), enf
 linearisation with v = -(Kd/epsilon) dy/dt - (Kp/epsilon^2) y (thesis eqs. 46-51); in double stance no torque.";
 const SETPOINT_LAW: &str = "Set point k along the current swing's table: from the last one of this swing \
 (0 at its start) step forward while the distance |q_c - Q_d[k]|^2 + tau^2 |dq_c/dt - V_d[k]|^2 falls, \
-tau = epsilon*Kd/Kp [s], the step taken only at the hold instants; v = A_d[k] - (Kd/epsilon)(dq_c/dt - V_d[k]) \
+tau = metric_tau_s [s] (epsilon*Kd/Kp where the file has none), the step taken only at the hold instants; v = A_d[k] - (Kd/epsilon)(dq_c/dt - V_d[k]) \
 - (Kp/epsilon^2)(q_c - Q_d[k]) through the same input-output linearisation, the torque held constant for \
 1/rate_hz (thesis eqs. 56-62, set point along the path in position and velocity); in double stance no torque.";
 
@@ -393,6 +397,7 @@ pub fn export(gait: &Gait, setpoint_rate_hz: f64) -> Result<Export, ExportError>
     let nominal = nominal_cycle(gait)?;
     let mut sp = SetPoint::from_nominal(&nominal, c.gains, Some(setpoint_rate_hz));
     sp.torque_limit_nm = c.torque_limit_nm;
+    sp.metric_tau_s = gait.setpoint_metric_tau_s;
     if sp.assisted.q.is_empty() || sp.unassisted.q.is_empty() {
         return Err(ExportError::Walk(
             "the nominal cycle has a swing with fewer than 3 samples".into(),
@@ -453,6 +458,7 @@ pub fn export(gait: &Gait, setpoint_rate_hz: f64) -> Result<Export, ExportError>
             law: SETPOINT_LAW.to_string(),
             rate_hz: setpoint_rate_hz,
             gains: c.gains,
+            metric_tau_s: sp.metric_tau_s,
             nominal_sample_period_s: NOMINAL_SAMPLE_PERIOD_S,
             assisted: nominal_export(
                 &sp.assisted,
@@ -688,6 +694,15 @@ pub fn to_controllers(f: &ControllerFile, path: &str) -> Result<LoadedController
     if !(sp.rate_hz.is_finite() && sp.rate_hz > 0.0) {
         return Err(bad("setpoint.rate_hz", "expected a finite rate > 0".into()));
     }
+    if sp
+        .metric_tau_s
+        .is_some_and(|t| !crate::control::valid_metric_tau_s(t))
+    {
+        return Err(bad(
+            "setpoint.metric_tau_s",
+            "expected a finite τ ≥ 0 s".into(),
+        ));
+    }
     let nominal = |n: &NominalExport,
                    field: &str,
                    joints: &[&str]|
@@ -728,6 +743,7 @@ pub fn to_controllers(f: &ControllerFile, path: &str) -> Result<LoadedController
         gains: sp.gains,
         rate_hz: Some(sp.rate_hz),
         torque_limit_nm: f.torque_limit_nm,
+        metric_tau_s: sp.metric_tau_s,
     };
     let unassisted = patterns.pop().expect("two patterns");
     let assisted = patterns.pop().expect("two patterns");

@@ -162,10 +162,39 @@ fn a_bad_controller_file_names_the_field() {
     );
     check(&|w| w["joints"][0]["name"] = "hip".into(), "joints");
     check(&|w| w["torque_limit_nm"] = (-1.0).into(), "torque_limit_nm");
+    check(
+        &|w| w["setpoint"]["metric_tau_s"] = (-1.0).into(),
+        "setpoint.metric_tau_s",
+    );
     check(&|w| w["model"]["stiffness_n_m"] = (-1.0).into(), "model");
     let err = from_json("{\n \"schema\": 3}", "c.json")
         .unwrap_err()
         .to_string();
     assert!(err.contains("line 2"), "{err}");
     assert!(export(g, 0.0).is_err());
+}
+
+/// A gait designed for a set-point metric (`setpoint_metric_tau_s`) exports it, and the file's
+/// set-point controller takes its nearest point with it; a gait without one writes no field,
+/// and its loaded controller uses ε·Kd/Kp (G3's gains: 0.1 × 2 / 1 = 0.2 s).
+#[test]
+fn the_set_point_metric_travels_with_the_export() {
+    let g = gait();
+    let plain = export(g, DEFAULT_SETPOINT_RATE_HZ).unwrap();
+    let v: serde_json::Value = serde_json::from_str(&plain.file.to_json()).unwrap();
+    assert!(v["setpoint"].get("metric_tau_s").is_none());
+    let l = from_json(&plain.file.to_json(), "c.json").unwrap();
+    assert_eq!(l.setpoint.metric_tau_s(), 0.2);
+    let mut g2 = g.clone();
+    g2.setpoint_metric_tau_s = Some(0.02);
+    let e = export(&g2, DEFAULT_SETPOINT_RATE_HZ).unwrap();
+    let v: serde_json::Value = serde_json::from_str(&e.file.to_json()).unwrap();
+    assert_eq!(v["setpoint"]["metric_tau_s"], 0.02);
+    let l = from_json(&e.file.to_json(), "c.json").unwrap();
+    assert_eq!(l.setpoint.metric_tau_s(), 0.02);
+    assert_eq!(
+        l.setpoint,
+        g2.setpoint_controller(Some(DEFAULT_SETPOINT_RATE_HZ))
+            .unwrap()
+    );
 }

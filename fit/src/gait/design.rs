@@ -195,6 +195,12 @@ pub struct DesignSettings {
     /// gaits designed for coordination alone the set-point map is unstable (ρ 1.09–5.3,
     /// docs/RESULTS.md), so the set-point controller walks no scenario run.
     pub setpoint_stability_margin: Option<f64>,
+    /// τ [s] of the set-point controller's nearest-point metric
+    /// ([`SetPoint::metric_tau_s`]) for the set-point row, written into gait.json so that
+    /// the scenarios and the export use the controller the gait was designed for. `None`:
+    /// ε·Kd/Kp. Why a setting: Scenario II's ranking of the two controllers turns on it
+    /// (docs/RESULTS.md), and the thesis's eq. 59 is nearest in position alone (τ → 0).
+    pub setpoint_metric_tau_s: Option<f64>,
 }
 
 /// The quantity NEC2 keeps below 1 − margin.
@@ -244,6 +250,7 @@ impl Default for DesignSettings {
             stability_measure: StabilityMeasure::Gelfand,
             implicit_gradients: false,
             setpoint_stability_margin: None,
+            setpoint_metric_tau_s: None,
         }
     }
 }
@@ -265,6 +272,11 @@ impl DesignSettings {
         }
         if s.max_iterations == 0 {
             return Err(("max_iterations", "at least 1 iteration"));
+        }
+        if s.setpoint_metric_tau_s
+            .is_some_and(|t| !crate::control::valid_metric_tau_s(t))
+        {
+            return Err(("setpoint_metric_tau_s", "a finite τ ≥ 0 s"));
         }
         if let Some(sp) = s.slow_progress
             && !(sp.window >= 1
@@ -791,7 +803,9 @@ impl GaitDesign {
     /// path is a smooth fit to the samples, so the design's equal-fraction samples serve).
     fn setpoint_measure(&self, r: &RunResult, x: &[f64; 4]) -> Result<f64, NotEvaluable> {
         let cycle: Vec<_> = r.samples.iter().filter(|p| p.step < 2).cloned().collect();
-        let ctrl = Controller::SetPoint(SetPoint::from_nominal(&cycle, self.gains, None));
+        let mut sp = SetPoint::from_nominal(&cycle, self.gains, None);
+        sp.metric_tau_s = self.settings.setpoint_metric_tau_s;
+        let ctrl = Controller::SetPoint(sp);
         let opts = RunOptions {
             steps: 2,
             samples_per_phase: 0,
@@ -1130,7 +1144,8 @@ pub fn design(
         tol: 1e-12,
         ..NewtonOptions::default()
     };
-    let gait = solve_gait(problem.model, &c, &x, problem.polish_options(), &newton)?;
+    let mut gait = solve_gait(problem.model, &c, &x, problem.polish_options(), &newton)?;
+    gait.setpoint_metric_tau_s = problem.settings.setpoint_metric_tau_s;
     Ok(DesignOutcome {
         gait,
         sqp: res,

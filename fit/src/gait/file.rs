@@ -44,6 +44,10 @@ pub struct Gait {
     /// How the gait was obtained (free-form: command, target, iterations, status).
     #[serde(default)]
     pub provenance: serde_json::Value,
+    /// τ [s] of the set-point controller's nearest-point metric this gait is meant for (the
+    /// design's `setpoint_metric_tau_s`; [`SetPoint::metric_tau_s`]); absent: ε·Kd/Kp.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub setpoint_metric_tau_s: Option<f64>,
 }
 
 /// Why a gait.json could not be used.
@@ -105,6 +109,14 @@ impl Gait {
         g.model
             .validate()
             .map_err(|e| bad("model", e.to_string()))?;
+        if let Some(t) = g.setpoint_metric_tau_s
+            && !crate::control::valid_metric_tau_s(t)
+        {
+            return Err(bad(
+                "setpoint_metric_tau_s",
+                format!("expected a finite τ ≥ 0 s, found {t}"),
+            ));
+        }
         if !g.fixed_point.iter().all(|v| v.is_finite()) {
             return Err(bad("fixed_point", "expected four finite numbers".into()));
         }
@@ -162,8 +174,8 @@ impl Gait {
     }
 
     /// The set-point controller of the gait (thesis §2.4.1): the coordination gait's own
-    /// cycle recorded at 1 kHz as the nominal trajectory, same gains; held at `rate_hz`, or
-    /// continuous (`None`).
+    /// cycle recorded at 1 kHz as the nominal trajectory, same gains, the gait's
+    /// `setpoint_metric_tau_s`; held at `rate_hz`, or continuous (`None`).
     /// `None` if the gait does not complete a cycle.
     pub fn setpoint_controller(&self, rate_hz: Option<f64>) -> Option<SetPoint> {
         let dy = Dynamics::new(self.model);
@@ -178,6 +190,7 @@ impl Gait {
         }
         let mut sp = SetPoint::from_nominal(&r.samples, self.coordination.gains, rate_hz);
         sp.torque_limit_nm = self.coordination.torque_limit_nm;
+        sp.metric_tau_s = self.setpoint_metric_tau_s;
         Some(sp)
     }
 }

@@ -83,6 +83,7 @@ pub fn evaluate_frozen(
         contact_checks: opts.contact_checks,
         metrics,
         provenance: serde_json::Value::Null,
+        setpoint_metric_tau_s: None,
     })
 }
 
@@ -266,6 +267,17 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(e.contains("coordination.assisted"), "{e}");
+        let mut v: serde_json::Value = serde_json::from_str(&g.to_json()).unwrap();
+        for bad in [-0.01, -1.0] {
+            v["setpoint_metric_tau_s"] = bad.into();
+            let e = Gait::from_json(&v.to_string(), "g.json")
+                .unwrap_err()
+                .to_string();
+            assert!(
+                e.contains("g.json") && e.contains("setpoint_metric_tau_s"),
+                "{e}"
+            );
+        }
         let e = Gait::from_json("{\"format_version\": 1,\n \"model\": 3}", "g.json")
             .unwrap_err()
             .to_string();

@@ -87,10 +87,11 @@ fn bad(setting: &'static str, message: impl Into<String>) -> ScenarioError {
 
 /// The two controllers of a gait: coordination (its frozen patterns) and set-point (its own
 /// cycle recorded at 1 kHz as the nominal, held at `setpoint_rate_hz` or continuous, same
-/// gains).
+/// gains, nearest point with `setpoint_metric_tau_s`, or the gait's own τ without one).
 pub fn controllers(
     gait: &Gait,
     setpoint_rate_hz: Option<f64>,
+    setpoint_metric_tau_s: Option<f64>,
 ) -> Result<[(ControllerKind, Controller); 2], ScenarioError> {
     if let Some(r) = setpoint_rate_hz
         && !(r.is_finite() && r > 0.0)
@@ -100,9 +101,20 @@ pub fn controllers(
             format!("expected a positive rate, found {r}"),
         ));
     }
-    let sp = gait
+    if let Some(t) = setpoint_metric_tau_s
+        && !crate::control::valid_metric_tau_s(t)
+    {
+        return Err(bad(
+            "setpoint_metric_tau_s",
+            format!("expected a finite τ ≥ 0 s, found {t}"),
+        ));
+    }
+    let mut sp = gait
         .setpoint_controller(setpoint_rate_hz)
         .ok_or(ScenarioError::NoNominal)?;
+    if setpoint_metric_tau_s.is_some() {
+        sp.metric_tau_s = setpoint_metric_tau_s;
+    }
     Ok([
         (ControllerKind::Coordination, gait.coordination_controller()),
         (ControllerKind::Setpoint, Controller::SetPoint(sp)),
@@ -277,6 +289,9 @@ pub struct GaitInfo {
     /// (relative step 1e-5); `None` where a map of the differences fails. Above 1 the
     /// set-point controller drifts off the nominal gait even from its fixed point.
     pub setpoint_spectral_radius: Option<f64>,
+    /// τ [s] the scenario's set-point controller took its nearest point with
+    /// (`SetPoint::metric_tau_s`: the setting's, the gait's, or ε·Kd/Kp).
+    pub setpoint_metric_tau_s: Option<f64>,
     pub speed_m_s: f64,
     pub cadence_steps_min: f64,
     pub step_length_m: f64,
@@ -297,9 +312,14 @@ impl GaitInfo {
             fd_rel: 1e-5,
             ..Default::default()
         };
-        let setpoint_spectral_radius = controllers
+        let setpoint = controllers
             .iter()
-            .find(|(kind, _)| *kind == ControllerKind::Setpoint)
+            .find(|(kind, _)| *kind == ControllerKind::Setpoint);
+        let setpoint_metric_tau_s = setpoint.and_then(|(_, ctrl)| match ctrl {
+            Controller::SetPoint(sp) => Some(sp.metric_tau_s()),
+            _ => None,
+        });
+        let setpoint_spectral_radius = setpoint
             .and_then(|(_, ctrl)| {
                 let sim = crate::biped::Simulator::new(&dy, ctrl, g.run_options());
                 let map = &mut |x: &[f64]| sim.return_map(x);
@@ -312,6 +332,7 @@ impl GaitInfo {
             fixed_point: g.fixed_point,
             spectral_radius: g.spectral_radius,
             setpoint_spectral_radius,
+            setpoint_metric_tau_s,
             speed_m_s: g.metrics.speed_m_s,
             cadence_steps_min: g.metrics.cadence_steps_min,
             step_length_m: g.metrics.step_length_m,
@@ -370,6 +391,24 @@ pub(crate) mod tests {
             .values("hip")
             .is_err()
         );
+    }
+
+    /// The set point's metric: the setting's τ over the gait's, the gait's over ε·Kd/Kp
+    /// (G3's gains: 0.1 × 2 / 1 = 0.2 s); a negative τ is refused by name.
+    #[test]
+    fn the_set_point_metric_is_the_setting_s_then_the_gait_s() {
+        let tau = |g: &Gait, setting: Option<f64>| match controllers(g, Some(1000.0), setting) {
+            Ok([_, (_, Controller::SetPoint(sp))]) => sp.metric_tau_s(),
+            other => panic!("{other:?}"),
+        };
+        let mut g = g3().clone();
+        assert_eq!(tau(&g, None), 0.2);
+        assert_eq!(tau(&g, Some(0.0)), 0.0);
+        g.setpoint_metric_tau_s = Some(0.03);
+        assert_eq!(tau(&g, None), 0.03);
+        assert_eq!(tau(&g, Some(0.05)), 0.05);
+        let e = controllers(&g, None, Some(-0.1)).unwrap_err();
+        assert!(e.to_string().starts_with("setpoint_metric_tau_s:"), "{e}");
     }
 
     #[test]

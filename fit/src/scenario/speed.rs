@@ -39,6 +39,10 @@ pub struct SpeedSettings {
     pub steady_steps: usize,
     /// Zero-order-hold rate of the set-point controller [Hz]; `None` (null): continuous.
     pub setpoint_rate_hz: Option<f64>,
+    /// τ [s] of the set-point controller's nearest-point metric (`SetPoint::metric_tau_s`);
+    /// `None` (null): the gait's `setpoint_metric_tau_s`, else ε·Kd/Kp.
+    #[serde(default)]
+    pub setpoint_metric_tau_s: Option<f64>,
     /// Integration tolerance (rtol = atol).
     pub tolerance: f64,
 }
@@ -56,6 +60,7 @@ impl Default for SpeedSettings {
             push_off_from_step: 4,
             steady_steps: 10,
             setpoint_rate_hz: SETPOINT_RATE_HZ,
+            setpoint_metric_tau_s: None,
             tolerance: SPEED_TOLERANCE,
         }
     }
@@ -302,7 +307,11 @@ pub fn run_impulse(
 /// Run every impulse under both controllers (in parallel on the current rayon pool).
 pub fn run_speed(gait: &Gait, settings: &SpeedSettings) -> Result<SpeedResult, ScenarioError> {
     check(settings)?;
-    let ctrls = controllers(gait, settings.setpoint_rate_hz)?;
+    let ctrls = controllers(
+        gait,
+        settings.setpoint_rate_hz,
+        settings.setpoint_metric_tau_s,
+    )?;
     let dy = Dynamics::new(gait.model);
     let nominal = gait.metrics.speed_m_s;
     let bw = gait.model.body_weight();

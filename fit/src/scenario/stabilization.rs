@@ -29,6 +29,10 @@ pub struct StabilizationSettings {
     pub torque_limit_nm: f64,
     /// Zero-order-hold rate of the set-point controller [Hz]; `None` (null): continuous.
     pub setpoint_rate_hz: Option<f64>,
+    /// τ [s] of the set-point controller's nearest-point metric (`SetPoint::metric_tau_s`);
+    /// `None` (null): the gait's `setpoint_metric_tau_s`, else ε·Kd/Kp.
+    #[serde(default)]
+    pub setpoint_metric_tau_s: Option<f64>,
     /// Integration tolerance (rtol = atol).
     pub tolerance: f64,
     /// A deviation that puts the assisted foot below the ground at AL: a toe scuff at t = 0
@@ -55,6 +59,7 @@ impl Default for StabilizationSettings {
             },
             torque_limit_nm: 100.0,
             setpoint_rate_hz: SETPOINT_RATE_HZ,
+            setpoint_metric_tau_s: None,
             tolerance: STABILIZATION_TOLERANCE,
             start_below_ground: StartBelowGround::default(),
         }
@@ -237,7 +242,11 @@ pub fn run_stabilization(
     progress: &(dyn Fn() + Sync),
 ) -> Result<StabilizationResult, ScenarioError> {
     let (hip, knee) = check(settings)?;
-    let ctrls = controllers(gait, settings.setpoint_rate_hz)?;
+    let ctrls = controllers(
+        gait,
+        settings.setpoint_rate_hz,
+        settings.setpoint_metric_tau_s,
+    )?;
     let dy = Dynamics::new(gait.model);
     let mut jobs: Vec<(usize, f64, f64)> = Vec::with_capacity(ctrls.len() * hip.len() * knee.len());
     for c in 0..ctrls.len() {
