@@ -265,6 +265,54 @@ fn design_that_stops_infeasible_exits_2_lists_the_violations_and_writes_no_gait(
         .fold(0.0, f64::max);
     assert!(close(worst, r["largest_violation"].as_f64().unwrap()));
     assert!(close(worst, listed[0]) || (worst - listed[0]).abs() < 1e-3 * worst);
+
+    // the report resumes: `--from` it starts at its last point, with its model and gains, so
+    // the new run's first iterate has the report's violation
+    assert_eq!(r["gains"]["epsilon"], 0.1);
+    let report2 = d.path().join("infeasible2.json");
+    let o = gaitlab(&[
+        "gait",
+        "design",
+        "--from",
+        report.to_str().unwrap(),
+        "--max-iterations",
+        "1",
+        "--jobs",
+        "2",
+        "--quiet",
+        "--report",
+        report2.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    let r2 = read_json(&report2);
+    assert_eq!(r2["start"]["kind"], "from_report");
+    assert_eq!(r2["model"], r["model"]);
+    let first = r2["iteration_log"][0]["violation"].as_f64().unwrap();
+    assert!(
+        (first - worst).abs() <= 1e-9 * worst,
+        "resumed at violation {first}, the report stopped at {worst}"
+    );
+    // a report without its point is refused by name
+    let mut bare = r.clone();
+    bare.as_object_mut().unwrap().remove("gains");
+    std::fs::write(&report2, bare.to_string()).unwrap();
+    let o = gaitlab(&[
+        "gait",
+        "design",
+        "--from",
+        report2.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert!(
+        err.contains("infeasible2.json") && err.contains("gains"),
+        "{err}"
+    );
 }
 
 #[test]

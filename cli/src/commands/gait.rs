@@ -61,7 +61,9 @@ pub struct DesignArgs {
     pub free_step_length: bool,
     /// Start from this gait.json (its patterns and fixed point) instead of the default guess
     /// (fit/models/design_start_075.json, a 0.75 m/s periodic gait; with a `touchdown =
-    /// "compliant"` model fit/models/compliant_start_096.json); its gains are kept.
+    /// "compliant"` model fit/models/compliant_start_096.json); its gains are kept. Or from
+    /// the `--report` of a design that stopped infeasible: it goes on from that design's last
+    /// point, with its model and gains.
     #[arg(long)]
     pub from: Option<PathBuf>,
     /// SQP iteration limit (per design phase).
@@ -142,6 +144,77 @@ fn load_gait(path: &Path) -> Result<(Gait, String), Failure> {
     let g = Gait::from_json(&text, &path.display().to_string())
         .map_err(|e| Failure::Input(e.to_string()))?;
     Ok((g, sha256_hex(&bytes)))
+}
+
+/// A `--from` start: a gait.json, or the report of an infeasible design (its last point).
+struct FromStart {
+    model: BipedParams,
+    z: Vec<f64>,
+    gains: Gains,
+    sha: String,
+    /// `"from"` (a gait) or `"from_report"`.
+    kind: &'static str,
+}
+
+impl FromStart {
+    fn what(&self) -> &'static str {
+        if self.kind == "from" {
+            "gait"
+        } else {
+            "report"
+        }
+    }
+}
+
+fn load_from(path: &Path) -> Result<FromStart, Failure> {
+    let bytes = std::fs::read(path)
+        .map_err(|e| Failure::Input(format!("{}: cannot read: {e}", path.display())))?;
+    let sha = sha256_hex(&bytes);
+    let text = String::from_utf8(bytes)
+        .map_err(|_| Failure::Input(format!("{}: not UTF-8 text", path.display())))?;
+    let is_report = serde_json::from_str::<serde_json::Value>(&text)
+        .is_ok_and(|v| v["tool"] == "gaitlab gait design" && v["outcome"] == "infeasible");
+    if !is_report {
+        let g = Gait::from_json(&text, &path.display().to_string())
+            .map_err(|e| Failure::Input(e.to_string()))?;
+        return Ok(FromStart {
+            model: g.model,
+            z: encode(&g.coordination, &g.fixed_point),
+            gains: g.coordination.gains,
+            sha,
+            kind: "from",
+        });
+    }
+    #[derive(serde::Deserialize)]
+    struct Resumable {
+        model: BipedParams,
+        gains: Gains,
+        z: Vec<f64>,
+    }
+    let r: Resumable = serde_json::from_str(&text).map_err(|e| {
+        Failure::Input(format!(
+            "{}: an infeasibility report without a resumable point (needs `model`, `gains` and `z`, which gaitlab writes since 0.1 of 2026-12-14): {e}",
+            path.display()
+        ))
+    })?;
+    let n = gaitlab_fit::gait::design::Layout::N;
+    if r.z.len() != n || !r.z.iter().all(|v| v.is_finite()) {
+        return Err(Failure::Input(format!(
+            "{}: field `z`: expected {n} finite numbers, found {}",
+            path.display(),
+            r.z.len()
+        )));
+    }
+    r.model
+        .validate()
+        .map_err(|e| Failure::Input(format!("{}: field `model`: {e}", path.display())))?;
+    Ok(FromStart {
+        model: r.model,
+        z: r.z,
+        gains: r.gains,
+        sha,
+        kind: "from_report",
+    })
 }
 
 fn read_text(path: &Path) -> Result<String, Failure> {
@@ -269,7 +342,7 @@ fn design_cmd(a: &DesignArgs) -> Result<Outcome, Failure> {
     }
     let settings = settings(a)?;
     let from = match &a.from {
-        Some(p) => Some((p, load_gait(p)?)),
+        Some(p) => Some((p, load_from(p)?)),
         None => None,
     };
     let (model, model_source) = match (&a.model, &from) {
@@ -278,7 +351,7 @@ fn design_cmd(a: &DesignArgs) -> Result<Outcome, Failure> {
                 .map_err(|e| Failure::Input(format!("{}: {e}", p.display())))?;
             (m, p.display().to_string())
         }
-        (None, Some((p, (g, _)))) => (g.model, format!("the --from gait {}", p.display())),
+        (None, Some((p, f))) => (f.model, format!("the --from {} {}", f.what(), p.display())),
         (None, None) => (
             BipedParams::default(),
             "Table 1 defaults (fit/models/thesis_table1.toml)".to_string(),
@@ -287,10 +360,10 @@ fn design_cmd(a: &DesignArgs) -> Result<Outcome, Failure> {
     // the start, its provenance and how an error names it
     let (z0, gains, start_doc, start_name): (Vec<f64>, Gains, serde_json::Value, String) =
         match &from {
-            Some((p, (g, sha))) => (
-                encode(&g.coordination, &g.fixed_point),
-                g.coordination.gains,
-                json!({"kind": "from", "path": p.display().to_string(), "sha256": sha}),
+            Some((p, f)) => (
+                f.z.clone(),
+                f.gains,
+                json!({"kind": f.kind, "path": p.display().to_string(), "sha256": f.sha}),
                 format!("--from {}", p.display()),
             ),
             None if model.touchdown == TouchdownModel::Compliant => {
@@ -405,6 +478,8 @@ fn design_cmd(a: &DesignArgs) -> Result<Outcome, Failure> {
                     "worst_constraint": worst,
                     "settings": settings,
                     "model_source": model_source,
+                    "model": model,
+                    "gains": gains,
                     "start": start_doc,
                     "wall_time_s": wall_s,
                     "jobs": pool.current_num_threads(),
