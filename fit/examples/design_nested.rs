@@ -155,7 +155,8 @@ fn main() {
         p.polish_options(),
         &gaitlab_fit::poincare::NewtonOptions::default(),
     ) {
-        Ok(g) => {
+        Ok(mut g) => {
+            g.setpoint_metric_tau_s = p.settings.setpoint_metric_tau_s;
             eprintln!(
                 "polished: rho {:.4} ev {:?}",
                 g.spectral_radius, g.eigenvalues

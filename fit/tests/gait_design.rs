@@ -465,6 +465,17 @@ fn the_recorded_compliant_gaits_are_periodic_physical_and_stable() {
             54.65,
             0.9733,
         ),
+        // gait (9): gait (6) redesigned for the set point's metric τ = 0.007 s, at 0.90 m/s
+        // (docs/results/compliant_design.sh stage 9); below its smooth bound 0.995
+        (
+            "stable_both_tau_090_gait.json",
+            0.9000,
+            0.4867,
+            110.95,
+            62.78,
+            32.96,
+            0.9528,
+        ),
     ] {
         let (g, again) = reevaluated(&format!("../docs/results/{file}"));
         assert_eq!(g.model.touchdown, TouchdownModel::Compliant, "{file}");
@@ -786,6 +797,108 @@ fn on_the_knee_gait_inside_the_impulse_allowance_both_maps_contract() {
     near("coordination Δstep", co_step, 4.7e-4, 0.2e-4);
     near("set-point Δcadence", sp_cad, 1.6e-4, 0.2e-4);
     near("set-point Δstep", sp_step, 1.1e-3, 0.05e-3);
+}
+
+/// Scenario II's ranking turns on the set point's nearest-point metric (docs/RESULTS.md,
+/// "The set point's metric"): on the knee gait inside the impulse allowance, under impulses of
+/// 6e-5 BW·s (coordination's largest that survives), with τ = 0 (the thesis's eq. 59,
+/// position alone) the set-point controller gains 0.063 mm/s and its cadence carries it (step
+/// −0.006 %); with τ = 0.007 s (a tenth of ε·Kd/Kp) 0.259 mm/s, a third of coordination's
+/// 0.790 mm/s, as the thesis's Figure 12; with τ = 0.02 s 0.637 mm/s, the step length
+/// carrying it (+0.058 % against cadence +0.016 %). Both maps contract throughout (set point
+/// ρ 0.865, 0.892, 0.910). Each Δspeed is the change from the controller's own zero-impulse
+/// run (the set point's fixed point is 1e-5 off the coordination's).
+#[test]
+fn on_the_knee_gait_the_set_point_s_metric_decides_scenario_ii_s_ranking() {
+    use gaitlab_fit::scenario::ControllerKind;
+    use gaitlab_fit::scenario::speed::{SpeedSettings, run_speed};
+    let g = load("../docs/results/designed_compliant_0865_knee_both_gait.json");
+    // measured (`gaitlab scenario speed --impulses 0:0.0001:0.00001 --setpoint-metric-tau-s T`)
+    for (tau, rho_sp, want_dv, want_cadence, want_step) in [
+        (0.0, 0.865, 0.0633e-3, 1.40e-4, -0.64e-4),
+        (0.007, 0.892, 0.2585e-3, 1.54e-4, 1.47e-4),
+        (0.02, 0.910, 0.6367e-3, 1.62e-4, 5.76e-4),
+    ] {
+        let settings = SpeedSettings {
+            impulses_bw_s: vec![0.0, 6e-5],
+            setpoint_metric_tau_s: Some(tau),
+            ..SpeedSettings::default()
+        };
+        let r = run_speed(&g, &settings).unwrap();
+        assert_eq!(r.gait.setpoint_metric_tau_s, Some(tau));
+        let rho = r.gait.setpoint_spectral_radius.unwrap();
+        assert!((rho - rho_sp).abs() < 2e-3, "τ {tau}: set-point ρ {rho}");
+        let change = |c: ControllerKind| {
+            let v: Vec<_> = r.runs.iter().filter(|x| x.controller == c).collect();
+            assert!(v.iter().all(|x| x.survived), "τ {tau}: {c:?}");
+            let (a, b) = (v[0], v[1]);
+            (
+                b.delta_speed_m_s.unwrap() - a.delta_speed_m_s.unwrap(),
+                b.cadence_steps_min.unwrap() / a.cadence_steps_min.unwrap() - 1.0,
+                b.step_length_m.unwrap() / a.step_length_m.unwrap() - 1.0,
+            )
+        };
+        let (co_dv, ..) = change(ControllerKind::Coordination);
+        assert!(
+            (co_dv - 0.790e-3).abs() < 2e-6,
+            "coordination Δspeed {co_dv:e}"
+        );
+        let (dv, cadence, step) = change(ControllerKind::Setpoint);
+        assert!((dv - want_dv).abs() < 2e-6, "τ {tau}: Δspeed {dv:e}");
+        assert!(
+            (cadence - want_cadence).abs() < 0.1e-4,
+            "τ {tau}: Δcadence {cadence:e}"
+        );
+        assert!((step - want_step).abs() < 0.1e-4, "τ {tau}: Δstep {step:e}");
+    }
+}
+
+/// Gait (9), designed with the set point's metric τ = 0.007 s (docs/RESULTS.md, "The set
+/// point's metric"): gait.json carries the τ, and at it the set-point map contracts (ρ 0.932;
+/// 0.995 at τ = 0, 0.980 at ε·Kd/Kp = 0.07 s). On it the ranking of the knee gait is reversed:
+/// under 2e-5 BW·s the set point gains 0.651 mm/s, coordination 0.165 mm/s, both with their
+/// cadence falling.
+#[test]
+fn on_the_gait_designed_for_a_tenth_of_the_metric_the_set_point_gains_more() {
+    use gaitlab_fit::scenario::ControllerKind;
+    use gaitlab_fit::scenario::speed::{SpeedSettings, run_speed};
+    let g = load("../docs/results/stable_both_tau_090_gait.json");
+    assert_eq!(g.setpoint_metric_tau_s, Some(0.007));
+    let rho = setpoint_rho(&g);
+    assert!((rho - 0.932).abs() < 2e-3, "set-point ρ {rho}");
+    let settings = SpeedSettings {
+        impulses_bw_s: vec![0.0, 2e-5],
+        ..SpeedSettings::default()
+    };
+    let r = run_speed(&g, &settings).unwrap();
+    assert_eq!(r.gait.setpoint_metric_tau_s, Some(0.007));
+    let change = |c: ControllerKind| {
+        let v: Vec<_> = r.runs.iter().filter(|x| x.controller == c).collect();
+        assert!(v.iter().all(|x| x.survived), "{c:?}");
+        (
+            v[1].delta_speed_m_s.unwrap() - v[0].delta_speed_m_s.unwrap(),
+            v[1].cadence_steps_min.unwrap() - v[0].cadence_steps_min.unwrap(),
+        )
+    };
+    let (co_dv, co_cadence) = change(ControllerKind::Coordination);
+    let (sp_dv, sp_cadence) = change(ControllerKind::Setpoint);
+    // measured 0.1645 and 0.6513 mm/s; cadence −0.0154 and −0.0766 steps/min
+    assert!(
+        (co_dv - 0.1645e-3).abs() < 2e-6,
+        "coordination Δspeed {co_dv:e}"
+    );
+    assert!(
+        (sp_dv - 0.6513e-3).abs() < 2e-6,
+        "set-point Δspeed {sp_dv:e}"
+    );
+    assert!(
+        (co_cadence + 0.0154).abs() < 1e-3,
+        "coordination Δcadence {co_cadence}"
+    );
+    assert!(
+        (sp_cadence + 0.0766).abs() < 1e-3,
+        "set-point Δcadence {sp_cadence}"
+    );
 }
 
 /// Scenarios I and II on gait (6), the one nominal gait both controllers walk (docs/RESULTS.md
