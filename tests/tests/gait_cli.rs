@@ -211,19 +211,24 @@ fn design_that_stops_infeasible_exits_2_lists_the_violations_and_writes_no_gait(
     let d = tempfile::tempdir().unwrap();
     let out = d.path().join("gait.json");
     let report = d.path().join("infeasible.json");
-    let o = gaitlab(&[
-        "gait",
-        "design",
-        "--max-iterations",
-        "1",
-        "--jobs",
-        "2",
-        "--quiet",
-        "--report",
-        report.to_str().unwrap(),
-        "--out",
-        out.to_str().unwrap(),
-    ]);
+    // one SQP iteration from `from` (the default guess without), reported to `report`
+    let one_iteration = |from: &[&str], report: &Path| {
+        let mut args = vec!["gait", "design"];
+        args.extend_from_slice(from);
+        args.extend([
+            "--max-iterations",
+            "1",
+            "--jobs",
+            "2",
+            "--quiet",
+            "--report",
+            report.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        gaitlab(&args)
+    };
+    let o = one_iteration(&[], &report);
     let err = String::from_utf8_lossy(&o.stderr);
     assert_eq!(o.status.code(), Some(2), "{err}");
     assert!(!out.exists(), "an infeasible design must not write --out");
@@ -270,21 +275,7 @@ fn design_that_stops_infeasible_exits_2_lists_the_violations_and_writes_no_gait(
     // the new run's first iterate has the report's violation
     assert_eq!(r["gains"]["epsilon"], 0.1);
     let report2 = d.path().join("infeasible2.json");
-    let o = gaitlab(&[
-        "gait",
-        "design",
-        "--from",
-        report.to_str().unwrap(),
-        "--max-iterations",
-        "1",
-        "--jobs",
-        "2",
-        "--quiet",
-        "--report",
-        report2.to_str().unwrap(),
-        "--out",
-        out.to_str().unwrap(),
-    ]);
+    let o = one_iteration(&["--from", report.to_str().unwrap()], &report2);
     let err = String::from_utf8_lossy(&o.stderr);
     assert_eq!(o.status.code(), Some(2), "{err}");
     let r2 = read_json(&report2);

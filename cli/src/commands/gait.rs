@@ -152,17 +152,18 @@ struct FromStart {
     z: Vec<f64>,
     gains: Gains,
     sha: String,
-    /// `"from"` (a gait) or `"from_report"`.
-    kind: &'static str,
+    /// A report resumed (else a gait).
+    resumed: bool,
 }
 
 impl FromStart {
+    /// provenance's `start.kind`.
+    fn kind(&self) -> &'static str {
+        if self.resumed { "from_report" } else { "from" }
+    }
+
     fn what(&self) -> &'static str {
-        if self.kind == "from" {
-            "gait"
-        } else {
-            "report"
-        }
+        if self.resumed { "report" } else { "gait" }
     }
 }
 
@@ -182,7 +183,7 @@ fn load_from(path: &Path) -> Result<FromStart, Failure> {
             z: encode(&g.coordination, &g.fixed_point),
             gains: g.coordination.gains,
             sha,
-            kind: "from",
+            resumed: false,
         });
     }
     #[derive(serde::Deserialize)]
@@ -193,7 +194,7 @@ fn load_from(path: &Path) -> Result<FromStart, Failure> {
     }
     let r: Resumable = serde_json::from_str(&text).map_err(|e| {
         Failure::Input(format!(
-            "{}: an infeasibility report without a resumable point (needs `model`, `gains` and `z`, which gaitlab writes since 0.1 of 2026-12-14): {e}",
+            "{}: an infeasibility report without a resumable point (needs `model`, `gains` and `z`; reports of earlier gaitlab versions lack the first two): {e}",
             path.display()
         ))
     })?;
@@ -213,7 +214,7 @@ fn load_from(path: &Path) -> Result<FromStart, Failure> {
         z: r.z,
         gains: r.gains,
         sha,
-        kind: "from_report",
+        resumed: true,
     })
 }
 
@@ -363,7 +364,7 @@ fn design_cmd(a: &DesignArgs) -> Result<Outcome, Failure> {
             Some((p, f)) => (
                 f.z.clone(),
                 f.gains,
-                json!({"kind": f.kind, "path": p.display().to_string(), "sha256": f.sha}),
+                json!({"kind": f.kind(), "path": p.display().to_string(), "sha256": f.sha}),
                 format!("--from {}", p.display()),
             ),
             None if model.touchdown == TouchdownModel::Compliant => {
