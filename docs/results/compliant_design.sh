@@ -25,7 +25,8 @@
 #      gait's own cycle): both smooth bounds ≤ 1, then ≤ 0.995 (the speed equality then
 #      stops 2e-3 m/s short), then at 0.87 m/s with the knee and second-hump rows of stage 6
 #      (knee ≥ 30°, not binding); 7 min more. ONLY=8 runs this stage alone.
-#   9. (added 2026-12-14, later) from gait (6), the set point's metric τ = 0.007 s; ONLY=9.
+#   9. (added 2026-12-14, later) from gait (6), the set point's metric τ = 0.007 s, with
+#      `gaitlab gait design` alone (its --report resumed); ONLY=9.
 # The gaits: $OUT/3_torque_100.gait.json (docs/results/stable_compliant_096_gait.json),
 # $OUT/5_stable_0.02.gait.json (docs/results/stable_compliant_0865_gait.json) and
 # $OUT/6_knee_48.gait.json (docs/results/stable_compliant_0865_knee_gait.json) and
@@ -107,19 +108,18 @@ stage "8_both_0.005" "${g3}speed_m_s = 0.865\nstability_margin = 0.005\nsetpoint
 stage "8_speed_0.87" "${g3}speed_m_s = 0.87\nstability_margin = 0.005\nsetpoint_stability_margin = 0.005\nmin_knee_deg = 30.0\nmin_second_hump_bw = 0.1\n" STAB=1 ITER=40
 fi
 if [[ -z ${ONLY:-} || ${ONLY} == 9 ]]; then
-# stage 9 starts from the recorded gait (6): stage 8's last settings with the set point's
-# nearest-point metric a tenth of ε·Kd/Kp (setpoint_metric_tau_s = 0.007, towards the thesis's
-# position-only eq. 59). `gait design` stops infeasible 0.030 m/s over the 0.87 m/s target
-# (the set-point row costs speed); its report is resumed at 0.90 m/s with the unassisted
-# touchdown 1 % inside the sole's allowance, which makes the set-point map differentiable
-# there: $OUT/9_margin_0.01.gait.json (docs/results/stable_both_tau_090_gait.json, provenance
-# added by hand; docs/RESULTS.md, "The set point's metric"). 5 min more.
+# stage 9 starts from the recorded gait (6): two `gaitlab gait design` runs, each settings file
+# saying why (docs/results/tau_design.toml, tau_resume.toml): the set point's metric a tenth of
+# ε·Kd/Kp stops infeasible on the speed, and its report resumed at 0.90 m/s gives
+# $OUT/9_tau_resume.gait.json (docs/results/stable_both_tau_090_gait.json; docs/RESULTS.md,
+# "The set point's metric"). 5 min more.
 cargo build --release -p gaitlab
-g9="max_torque_nm = 100.0\nstability_measure = \"smooth_radius\"\nstability_margin = 0.005\nsetpoint_stability_margin = 0.005\nmin_knee_deg = 30.0\nmin_second_hump_bw = 0.1\nsetpoint_metric_tau_s = 0.007\n"
-printf '%b' "${g9}compliant_impulse_margin = 0.001\nspeed_m_s = 0.87\nmax_iterations = 60\n" > "$out/9_tau.toml"
 target/release/gaitlab gait design --from docs/results/stable_both_087_gait.json \
-  --settings "$out/9_tau.toml" --free-step-length --quiet --report "$out/9_tau.report.json" \
-  --out "$out/9_tau.json" > "$out/9_tau.log" 2>&1 || true
-from="$out/9_tau.report.json"
-stage "9_margin_0.01" "${g9}compliant_impulse_margin = 0.01\nspeed_m_s = 0.9\n" STAB=1 ITER=30
+  --settings docs/results/tau_design.toml --free-step-length --quiet \
+  --report "$out/9_tau_design.report.json" --out "$out/9_tau_design.gait.json" \
+  > "$out/9_tau_design.log" 2>&1 || true
+target/release/gaitlab gait design --from "$out/9_tau_design.report.json" \
+  --settings docs/results/tau_resume.toml --free-step-length --quiet \
+  --out "$out/9_tau_resume.gait.json" > "$out/9_tau_resume.log" 2>&1
+echo "9_tau_resume: $(tail -n 2 "$out/9_tau_resume.log" | head -n 1)"
 fi

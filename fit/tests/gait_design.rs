@@ -176,6 +176,44 @@ fn a_set_point_stability_margin_adds_one_row_active_at_the_gait_designed_with_it
     assert_eq!(row(0.005, false), 0.0);
 }
 
+/// `stability_from_start` imposes NEC2 from the first iterate: at the rigid default guess
+/// (ρ ≈ 12, the Gelfand bound far above 1 − 0.1) the first iterate's violation is then the
+/// stability row's, far above the cost phase's own first violation, and there is one solve
+/// whose iterations count from 0 once.
+#[test]
+fn stability_from_the_start_is_one_phase_with_the_stability_row_measured_at_once() {
+    use std::sync::Mutex;
+    let first = |from_start: bool| {
+        let settings = DesignSettings {
+            speed_m_s: 0.75,
+            step_length_m: None,
+            max_step_asymmetry_m: 1.0,
+            max_iterations: 1,
+            stability_from_start: from_start,
+            ..DesignSettings::default()
+        };
+        let mut p = GaitDesign::new(BipedParams::default(), Gains::default(), settings);
+        let seen = Mutex::new(Vec::new());
+        let _ = design(
+            &mut p,
+            &Start {
+                x: default_guess(),
+                ..Start::default()
+            },
+            &|r| seen.lock().unwrap().push((r.iteration, r.violation)),
+        );
+        seen.into_inner().unwrap()
+    };
+    let (two_phases, one_phase) = (first(false), first(true));
+    let starts = |log: &[(usize, f64)]| log.iter().filter(|(k, _)| *k == 0).count();
+    assert_eq!(starts(&one_phase), 1, "{one_phase:?}");
+    let (cost_phase, stable) = (two_phases[0].1, one_phase[0].1);
+    assert!(
+        stable > 1.0 && stable > 100.0 * cost_phase,
+        "{stable} vs {cost_phase}"
+    );
+}
+
 #[test]
 fn an_infeasible_stop_names_the_violated_constraints() {
     let mut p = GaitDesign::new(

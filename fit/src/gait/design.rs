@@ -179,6 +179,12 @@ pub struct DesignSettings {
     /// Run phase 2 (NEC2) when phase 1's gait is not stable enough; off, the design stops at
     /// the first feasible gait (continuation runs use this).
     pub impose_stability: bool,
+    /// One phase with NEC2 (and the set-point row) from the first iteration, instead of a
+    /// cost phase without them and then a stability phase. For a start that already meets
+    /// them — a stable gait, or a resumed report whose stop was another row — where the cost
+    /// phase would first walk away from stability (docs/RESULTS.md, "The set point's
+    /// metric": 4e-4 → 6e-2 violation). Ignored with `impose_stability = false`.
+    pub stability_from_start: bool,
     /// What NEC2 bounds: the Gelfand bound (smooth, conservative for a non-normal Jacobian) or
     /// the spectral radius itself (exact; kinks where two eigenvalues trade places).
     pub stability_measure: StabilityMeasure,
@@ -247,6 +253,7 @@ impl Default for DesignSettings {
             slow_progress: None,
             phase1_stability_cap: None,
             impose_stability: true,
+            stability_from_start: false,
             stability_measure: StabilityMeasure::Gelfand,
             implicit_gradients: false,
             setpoint_stability_margin: None,
@@ -1077,7 +1084,7 @@ pub fn design(
     start: &Start,
     on_iteration: &(dyn Fn(&IterationRecord) + Sync),
 ) -> Result<DesignOutcome, DesignError> {
-    problem.stability = false;
+    problem.stability = problem.settings.impose_stability && problem.settings.stability_from_start;
     let mut res = solve_nested(problem, &start.x, None, on_iteration)?;
     let (mut constraints, mut worst) = table(problem, &res);
     let mut log = res.log.clone();
@@ -1094,6 +1101,7 @@ pub fn design(
         .map(|g| g.spectral_radius);
         // the set-point row is measured only in phase 2, so a set-point margin always runs it
         if problem.settings.impose_stability
+            && !problem.stability
             && (rho.is_none_or(|r| r > 1.0 - problem.settings.stability_margin)
                 || problem.settings.setpoint_stability_margin.is_some())
         {
