@@ -503,6 +503,18 @@ fn the_recorded_compliant_gaits_are_periodic_physical_and_stable() {
             54.65,
             0.9733,
         ),
+        // gait (10): the knee gait inside the allowance redesigned for basins (ρ ≤ 0.8, the
+        // impulses 20 % inside the allowance, |u| ≤ 90 N m, the set-point map bounded at τ =
+        // 0.02 s; docs/results/knee_basin.toml, knee_basin_torque.toml); ended below its bound
+        (
+            "designed_compliant_0865_knee_basin_gait.json",
+            0.8650,
+            0.4450,
+            116.64,
+            64.67,
+            50.12,
+            0.5021,
+        ),
         // gait (9): gait (6) redesigned for the set point's metric τ = 0.007 s, at 0.90 m/s
         // (docs/results/compliant_design.sh stage 9); below its smooth bound 0.995
         (
@@ -937,6 +949,107 @@ fn on_the_gait_designed_for_a_tenth_of_the_metric_the_set_point_gains_more() {
         (sp_cadence + 0.0766).abs() < 1e-3,
         "set-point Δcadence {sp_cadence}"
     );
+}
+
+/// Both scenarios on gait (10), within every Table 2 tolerance (docs/RESULTS.md, "Both
+/// scenarios on one knee gait"; `gaitlab scenario stabilization|speed` on it, the set point's
+/// metric the gait's τ = 0.02 s).
+/// - Scenario I at 1 % / 1° over hip 0 … +8 %, knee 0 … +4°: coordination tolerates all 45
+///   points, the set point 7 (the nominal and a diagonal where the hip deviation is about twice
+///   the knee's), and at each of those the coordination controller needs less peak torque
+///   (the same at the nominal, 0.7–7.2 N m less elsewhere).
+/// - Scenario II, impulses 0, 0.0005 and 0.001 BW·s: both gain speed monotonically,
+///   coordination 1.9× as much; with coordination the cadence rises 0.98 % and the step
+///   lengthens 0.77 %; with set point the step carries the change (+0.74 %, cadence +0.19 %).
+#[test]
+fn both_scenarios_hold_on_the_knee_gait_designed_for_basins() {
+    use gaitlab_fit::scenario::speed::{SpeedSettings, run_speed};
+    use gaitlab_fit::scenario::{ControllerKind, GridAxis};
+    let g = load("../docs/results/designed_compliant_0865_knee_basin_gait.json");
+    assert_eq!(g.setpoint_metric_tau_s, Some(0.02));
+    let (co, sp) = (ControllerKind::Coordination, ControllerKind::Setpoint);
+    let axis = |hi: f64| GridAxis {
+        lo: 0.0,
+        hi,
+        step: 1.0,
+    };
+    let r = stabilization_over(&g, axis(8.0), axis(4.0));
+    let at = |c: ControllerKind, h: f64, k: f64| {
+        r.points
+            .iter()
+            .find(|p| p.controller == c && p.hip_dev_pct == h && p.knee_dev_deg == k)
+            .unwrap()
+    };
+    let tolerable = |c: ControllerKind| {
+        r.points
+            .iter()
+            .filter(|p| p.controller == c && p.tolerable)
+            .map(|p| (p.hip_dev_pct, p.knee_dev_deg))
+            .collect::<Vec<_>>()
+    };
+    assert_eq!(tolerable(co).len(), 45);
+    let both = tolerable(sp);
+    assert_eq!(
+        both,
+        [
+            (0.0, 0.0),
+            (2.0, 1.0),
+            (3.0, 2.0),
+            (4.0, 2.0),
+            (6.0, 3.0),
+            (7.0, 3.0),
+            (8.0, 4.0)
+        ]
+    );
+    for &(h, k) in &both {
+        let (a, b) = (
+            at(co, h, k).peak_torque_nm.unwrap(),
+            at(sp, h, k).peak_torque_nm.unwrap(),
+        );
+        if (h, k) == (0.0, 0.0) {
+            assert!((a - b).abs() < 0.02, "nominal: {a} vs {b}");
+        } else {
+            assert!(a < b - 0.5, "{h} %, {k}°: {a} vs {b}");
+        }
+    }
+    let settings = SpeedSettings {
+        impulses_bw_s: vec![0.0, 0.0005, 0.001],
+        ..SpeedSettings::default()
+    };
+    let r = run_speed(&g, &settings).unwrap();
+    let runs = |c: ControllerKind| -> Vec<_> {
+        let v: Vec<_> = r.runs.iter().filter(|x| x.controller == c).collect();
+        assert!(v.iter().all(|x| x.survived), "{c:?}");
+        v
+    };
+    let change = |c: ControllerKind| {
+        let v = runs(c);
+        let dv: Vec<f64> = v
+            .iter()
+            .map(|x| x.delta_speed_m_s.unwrap() - v[0].delta_speed_m_s.unwrap())
+            .collect();
+        assert!(dv[0] < dv[1] && dv[1] < dv[2], "{c:?}: {dv:?}");
+        let rel = |f: fn(&gaitlab_fit::scenario::speed::SpeedRun) -> Option<f64>| {
+            f(v[2]).unwrap() / f(v[0]).unwrap() - 1.0
+        };
+        (
+            dv[2],
+            rel(|x| x.cadence_steps_min),
+            rel(|x| x.step_length_m),
+        )
+    };
+    let (co_dv, co_cadence, co_step) = change(co);
+    let (sp_dv, sp_cadence, sp_step) = change(sp);
+    let near = |what: &str, got: f64, want: f64, tol: f64| {
+        assert!((got - want).abs() < tol, "{what}: {got:e} vs {want:e}")
+    };
+    // measured 15.20 and 8.10 mm/s; cadence +0.98 % and +0.19 %; step +0.77 % and +0.74 %
+    near("coordination Δspeed", co_dv, 15.20e-3, 0.02e-3);
+    near("set-point Δspeed", sp_dv, 8.10e-3, 0.02e-3);
+    near("coordination Δcadence", co_cadence, 0.98e-2, 0.02e-2);
+    near("coordination Δstep", co_step, 0.77e-2, 0.02e-2);
+    near("set-point Δcadence", sp_cadence, 0.19e-2, 0.02e-2);
+    near("set-point Δstep", sp_step, 0.74e-2, 0.02e-2);
 }
 
 /// Scenarios I and II on gait (6), the one nominal gait both controllers walk (docs/RESULTS.md
