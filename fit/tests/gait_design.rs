@@ -838,15 +838,42 @@ fn on_the_knee_gait_inside_the_impulse_allowance_both_maps_contract() {
     };
     let (co_dv, co_cad, co_step) = change(ControllerKind::Coordination);
     let (sp_dv, sp_cad, sp_step) = change(ControllerKind::Setpoint);
-    let near = |what: &str, got: f64, want: f64, tol: f64| {
-        assert!((got - want).abs() < tol, "{what}: {got:e} vs {want:e}")
-    };
     near("coordination Δspeed", co_dv, 0.79e-3, 0.02e-3);
     near("set-point Δspeed", sp_dv, 1.13e-3, 0.02e-3);
     near("coordination Δcadence", co_cad, 4.3e-4, 0.2e-4);
     near("coordination Δstep", co_step, 4.7e-4, 0.2e-4);
     near("set-point Δcadence", sp_cad, 1.6e-4, 0.2e-4);
     near("set-point Δstep", sp_step, 1.1e-3, 0.05e-3);
+}
+
+/// A Scenario II result's change under controller `c` from its first (zero-impulse) run to
+/// run `k`: Δspeed [m/s] and the relative changes of cadence and step length. Every run of `c`
+/// up to `k` must survive, and Δspeed must rise with each.
+fn change_from_zero(
+    r: &gaitlab_fit::scenario::speed::SpeedResult,
+    c: gaitlab_fit::scenario::ControllerKind,
+    k: usize,
+) -> (f64, f64, f64) {
+    let v: Vec<_> = r.runs.iter().filter(|x| x.controller == c).collect();
+    assert!(v[..=k].iter().all(|x| x.survived), "{c:?}");
+    let dv: Vec<f64> = v[..=k]
+        .iter()
+        .map(|x| x.delta_speed_m_s.unwrap() - v[0].delta_speed_m_s.unwrap())
+        .collect();
+    assert!(dv.windows(2).all(|w| w[1] > w[0]), "{c:?}: {dv:?}");
+    let rel = |f: fn(&gaitlab_fit::scenario::speed::SpeedRun) -> Option<f64>| {
+        f(v[k]).unwrap() / f(v[0]).unwrap() - 1.0
+    };
+    (
+        dv[k],
+        rel(|x| x.cadence_steps_min),
+        rel(|x| x.step_length_m),
+    )
+}
+
+/// |got − want| < tol, named.
+fn near(what: &str, got: f64, want: f64, tol: f64) {
+    assert!((got - want).abs() < tol, "{what}: {got:e} vs {want:e}")
 }
 
 /// Scenario II's ranking turns on the set point's nearest-point metric (docs/RESULTS.md,
@@ -878,28 +905,12 @@ fn on_the_knee_gait_the_set_point_s_metric_decides_scenario_ii_s_ranking() {
         assert_eq!(r.gait.setpoint_metric_tau_s, Some(tau));
         let rho = r.gait.setpoint_spectral_radius.unwrap();
         assert!((rho - rho_sp).abs() < 2e-3, "τ {tau}: set-point ρ {rho}");
-        let change = |c: ControllerKind| {
-            let v: Vec<_> = r.runs.iter().filter(|x| x.controller == c).collect();
-            assert!(v.iter().all(|x| x.survived), "τ {tau}: {c:?}");
-            let (a, b) = (v[0], v[1]);
-            (
-                b.delta_speed_m_s.unwrap() - a.delta_speed_m_s.unwrap(),
-                b.cadence_steps_min.unwrap() / a.cadence_steps_min.unwrap() - 1.0,
-                b.step_length_m.unwrap() / a.step_length_m.unwrap() - 1.0,
-            )
-        };
-        let (co_dv, ..) = change(ControllerKind::Coordination);
-        assert!(
-            (co_dv - 0.790e-3).abs() < 2e-6,
-            "coordination Δspeed {co_dv:e}"
-        );
-        let (dv, cadence, step) = change(ControllerKind::Setpoint);
-        assert!((dv - want_dv).abs() < 2e-6, "τ {tau}: Δspeed {dv:e}");
-        assert!(
-            (cadence - want_cadence).abs() < 0.1e-4,
-            "τ {tau}: Δcadence {cadence:e}"
-        );
-        assert!((step - want_step).abs() < 0.1e-4, "τ {tau}: Δstep {step:e}");
+        let (co_dv, ..) = change_from_zero(&r, ControllerKind::Coordination, 1);
+        near("coordination Δspeed", co_dv, 0.790e-3, 2e-6);
+        let (dv, cadence, step) = change_from_zero(&r, ControllerKind::Setpoint, 1);
+        near(&format!("τ {tau}: Δspeed"), dv, want_dv, 2e-6);
+        near(&format!("τ {tau}: Δcadence"), cadence, want_cadence, 0.1e-4);
+        near(&format!("τ {tau}: Δstep"), step, want_step, 0.1e-4);
     }
 }
 
@@ -922,33 +933,13 @@ fn on_the_gait_designed_for_a_tenth_of_the_metric_the_set_point_gains_more() {
     };
     let r = run_speed(&g, &settings).unwrap();
     assert_eq!(r.gait.setpoint_metric_tau_s, Some(0.007));
-    let change = |c: ControllerKind| {
-        let v: Vec<_> = r.runs.iter().filter(|x| x.controller == c).collect();
-        assert!(v.iter().all(|x| x.survived), "{c:?}");
-        (
-            v[1].delta_speed_m_s.unwrap() - v[0].delta_speed_m_s.unwrap(),
-            v[1].cadence_steps_min.unwrap() - v[0].cadence_steps_min.unwrap(),
-        )
-    };
-    let (co_dv, co_cadence) = change(ControllerKind::Coordination);
-    let (sp_dv, sp_cadence) = change(ControllerKind::Setpoint);
-    // measured 0.1645 and 0.6513 mm/s; cadence −0.0154 and −0.0766 steps/min
-    assert!(
-        (co_dv - 0.1645e-3).abs() < 2e-6,
-        "coordination Δspeed {co_dv:e}"
-    );
-    assert!(
-        (sp_dv - 0.6513e-3).abs() < 2e-6,
-        "set-point Δspeed {sp_dv:e}"
-    );
-    assert!(
-        (co_cadence + 0.0154).abs() < 1e-3,
-        "coordination Δcadence {co_cadence}"
-    );
-    assert!(
-        (sp_cadence + 0.0766).abs() < 1e-3,
-        "set-point Δcadence {sp_cadence}"
-    );
+    let (co_dv, co_cadence, _) = change_from_zero(&r, ControllerKind::Coordination, 1);
+    let (sp_dv, sp_cadence, _) = change_from_zero(&r, ControllerKind::Setpoint, 1);
+    // measured 0.1645 and 0.6513 mm/s; cadence −0.0154 and −0.0766 steps/min of 110.95
+    near("coordination Δspeed", co_dv, 0.1645e-3, 2e-6);
+    near("set-point Δspeed", sp_dv, 0.6513e-3, 2e-6);
+    near("coordination Δcadence", co_cadence, -1.38e-4, 0.05e-4);
+    near("set-point Δcadence", sp_cadence, -6.90e-4, 0.05e-4);
 }
 
 /// Both scenarios on gait (10), within every Table 2 tolerance (docs/RESULTS.md, "Both
@@ -1017,32 +1008,8 @@ fn both_scenarios_hold_on_the_knee_gait_designed_for_basins() {
         ..SpeedSettings::default()
     };
     let r = run_speed(&g, &settings).unwrap();
-    let runs = |c: ControllerKind| -> Vec<_> {
-        let v: Vec<_> = r.runs.iter().filter(|x| x.controller == c).collect();
-        assert!(v.iter().all(|x| x.survived), "{c:?}");
-        v
-    };
-    let change = |c: ControllerKind| {
-        let v = runs(c);
-        let dv: Vec<f64> = v
-            .iter()
-            .map(|x| x.delta_speed_m_s.unwrap() - v[0].delta_speed_m_s.unwrap())
-            .collect();
-        assert!(dv[0] < dv[1] && dv[1] < dv[2], "{c:?}: {dv:?}");
-        let rel = |f: fn(&gaitlab_fit::scenario::speed::SpeedRun) -> Option<f64>| {
-            f(v[2]).unwrap() / f(v[0]).unwrap() - 1.0
-        };
-        (
-            dv[2],
-            rel(|x| x.cadence_steps_min),
-            rel(|x| x.step_length_m),
-        )
-    };
-    let (co_dv, co_cadence, co_step) = change(co);
-    let (sp_dv, sp_cadence, sp_step) = change(sp);
-    let near = |what: &str, got: f64, want: f64, tol: f64| {
-        assert!((got - want).abs() < tol, "{what}: {got:e} vs {want:e}")
-    };
+    let (co_dv, co_cadence, co_step) = change_from_zero(&r, co, 2);
+    let (sp_dv, sp_cadence, sp_step) = change_from_zero(&r, sp, 2);
     // measured 15.20 and 8.10 mm/s; cadence +0.98 % and +0.19 %; step +0.77 % and +0.74 %
     near("coordination Δspeed", co_dv, 15.20e-3, 0.02e-3);
     near("set-point Δspeed", sp_dv, 8.10e-3, 0.02e-3);
