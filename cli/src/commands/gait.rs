@@ -137,13 +137,22 @@ fn sha256_hex(bytes: &[u8]) -> String {
 
 /// The gait, with the SHA-256 of its bytes.
 fn load_gait(path: &Path) -> Result<(Gait, String), Failure> {
+    let (text, sha) = read_with_sha(path)?;
+    Ok((parse_gait(path, &text)?, sha))
+}
+
+/// A file's UTF-8 text and the SHA-256 of its bytes (provenance names its inputs by it).
+fn read_with_sha(path: &Path) -> Result<(String, String), Failure> {
     let bytes = std::fs::read(path)
         .map_err(|e| Failure::Input(format!("{}: cannot read: {e}", path.display())))?;
-    let text = String::from_utf8(bytes.clone())
+    let sha = sha256_hex(&bytes);
+    let text = String::from_utf8(bytes)
         .map_err(|_| Failure::Input(format!("{}: not UTF-8 text", path.display())))?;
-    let g = Gait::from_json(&text, &path.display().to_string())
-        .map_err(|e| Failure::Input(e.to_string()))?;
-    Ok((g, sha256_hex(&bytes)))
+    Ok((text, sha))
+}
+
+fn parse_gait(path: &Path, text: &str) -> Result<Gait, Failure> {
+    Gait::from_json(text, &path.display().to_string()).map_err(|e| Failure::Input(e.to_string()))
 }
 
 /// A `--from` start: a gait.json, or the report of an infeasible design (its last point).
@@ -168,16 +177,11 @@ impl FromStart {
 }
 
 fn load_from(path: &Path) -> Result<FromStart, Failure> {
-    let bytes = std::fs::read(path)
-        .map_err(|e| Failure::Input(format!("{}: cannot read: {e}", path.display())))?;
-    let sha = sha256_hex(&bytes);
-    let text = String::from_utf8(bytes)
-        .map_err(|_| Failure::Input(format!("{}: not UTF-8 text", path.display())))?;
+    let (text, sha) = read_with_sha(path)?;
     let is_report = serde_json::from_str::<serde_json::Value>(&text)
         .is_ok_and(|v| v["tool"] == "gaitlab gait design" && v["outcome"] == "infeasible");
     if !is_report {
-        let g = Gait::from_json(&text, &path.display().to_string())
-            .map_err(|e| Failure::Input(e.to_string()))?;
+        let g = parse_gait(path, &text)?;
         return Ok(FromStart {
             model: g.model,
             z: encode(&g.coordination, &g.fixed_point),

@@ -408,6 +408,9 @@ pub fn default_metric_tau_s(g: &Gains) -> f64 {
     g.epsilon * g.kd / g.kp
 }
 
+/// What a set-point metric τ must be, for error messages ([`valid_metric_tau_s`]).
+pub const METRIC_TAU_EXPECTED: &str = "a finite τ ≥ 0 s";
+
 /// Check a set-point metric τ: finite and ≥ 0 [s].
 pub fn valid_metric_tau_s(tau_s: f64) -> bool {
     tau_s.is_finite() && tau_s >= 0.0

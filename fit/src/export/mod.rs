@@ -395,9 +395,7 @@ pub fn export(gait: &Gait, setpoint_rate_hz: f64) -> Result<Export, ExportError>
         }
     }
     let nominal = nominal_cycle(gait)?;
-    let mut sp = SetPoint::from_nominal(&nominal, c.gains, Some(setpoint_rate_hz));
-    sp.torque_limit_nm = c.torque_limit_nm;
-    sp.metric_tau_s = gait.setpoint_metric_tau_s;
+    let sp = gait.setpoint_on(&nominal, Some(setpoint_rate_hz));
     if sp.assisted.q.is_empty() || sp.unassisted.q.is_empty() {
         return Err(ExportError::Walk(
             "the nominal cycle has a swing with fewer than 3 samples".into(),
@@ -700,7 +698,7 @@ pub fn to_controllers(f: &ControllerFile, path: &str) -> Result<LoadedController
     {
         return Err(bad(
             "setpoint.metric_tau_s",
-            "expected a finite τ ≥ 0 s".into(),
+            format!("expected {}", crate::control::METRIC_TAU_EXPECTED),
         ));
     }
     let nominal = |n: &NominalExport,

@@ -283,7 +283,7 @@ impl DesignSettings {
         if s.setpoint_metric_tau_s
             .is_some_and(|t| !crate::control::valid_metric_tau_s(t))
         {
-            return Err(("setpoint_metric_tau_s", "a finite τ ≥ 0 s"));
+            return Err(("setpoint_metric_tau_s", crate::control::METRIC_TAU_EXPECTED));
         }
         if let Some(sp) = s.slow_progress
             && !(sp.window >= 1

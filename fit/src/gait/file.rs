@@ -114,7 +114,10 @@ impl Gait {
         {
             return Err(bad(
                 "setpoint_metric_tau_s",
-                format!("expected a finite τ ≥ 0 s, found {t}"),
+                format!(
+                    "expected {}, found {t}",
+                    crate::control::METRIC_TAU_EXPECTED
+                ),
             ));
         }
         if !g.fixed_point.iter().all(|v| v.is_finite()) {
@@ -188,9 +191,15 @@ impl Gait {
         if r.failure.is_some() {
             return None;
         }
-        let mut sp = SetPoint::from_nominal(&r.samples, self.coordination.gains, rate_hz);
+        Some(self.setpoint_on(&r.samples, rate_hz))
+    }
+
+    /// The gait's set-point controller on a recorded nominal cycle `samples`: the
+    /// coordination controller's gains and torque limit, the gait's `setpoint_metric_tau_s`.
+    pub fn setpoint_on(&self, samples: &[crate::biped::Sample], rate_hz: Option<f64>) -> SetPoint {
+        let mut sp = SetPoint::from_nominal(samples, self.coordination.gains, rate_hz);
         sp.torque_limit_nm = self.coordination.torque_limit_nm;
         sp.metric_tau_s = self.setpoint_metric_tau_s;
-        Some(sp)
+        sp
     }
 }

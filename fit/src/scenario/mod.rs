@@ -106,15 +106,16 @@ pub fn controllers(
     {
         return Err(bad(
             "setpoint_metric_tau_s",
-            format!("expected a finite τ ≥ 0 s, found {t}"),
+            format!(
+                "expected {}, found {t}",
+                crate::control::METRIC_TAU_EXPECTED
+            ),
         ));
     }
     let mut sp = gait
         .setpoint_controller(setpoint_rate_hz)
         .ok_or(ScenarioError::NoNominal)?;
-    if setpoint_metric_tau_s.is_some() {
-        sp.metric_tau_s = setpoint_metric_tau_s;
-    }
+    sp.metric_tau_s = setpoint_metric_tau_s.or(sp.metric_tau_s);
     Ok([
         (ControllerKind::Coordination, gait.coordination_controller()),
         (ControllerKind::Setpoint, Controller::SetPoint(sp)),
