@@ -416,6 +416,16 @@ pub fn valid_metric_tau_s(tau_s: f64) -> bool {
     tau_s.is_finite() && tau_s >= 0.0
 }
 
+/// Check an optional τ, the error saying what was expected and found.
+pub fn check_metric_tau_s(tau_s: Option<f64>) -> Result<(), String> {
+    match tau_s {
+        Some(t) if !valid_metric_tau_s(t) => {
+            Err(format!("expected {METRIC_TAU_EXPECTED}, found {t}"))
+        }
+        _ => Ok(()),
+    }
+}
+
 impl SetPoint {
     /// The τ [s] the nearest point is taken with: `metric_tau_s`, or ε·Kd/Kp without one.
     pub fn metric_tau_s(&self) -> f64 {

@@ -109,17 +109,8 @@ impl Gait {
         g.model
             .validate()
             .map_err(|e| bad("model", e.to_string()))?;
-        if let Some(t) = g.setpoint_metric_tau_s
-            && !crate::control::valid_metric_tau_s(t)
-        {
-            return Err(bad(
-                "setpoint_metric_tau_s",
-                format!(
-                    "expected {}, found {t}",
-                    crate::control::METRIC_TAU_EXPECTED
-                ),
-            ));
-        }
+        crate::control::check_metric_tau_s(g.setpoint_metric_tau_s)
+            .map_err(|m| bad("setpoint_metric_tau_s", m))?;
         if !g.fixed_point.iter().all(|v| v.is_finite()) {
             return Err(bad("fixed_point", "expected four finite numbers".into()));
         }

@@ -101,17 +101,8 @@ pub fn controllers(
             format!("expected a positive rate, found {r}"),
         ));
     }
-    if let Some(t) = setpoint_metric_tau_s
-        && !crate::control::valid_metric_tau_s(t)
-    {
-        return Err(bad(
-            "setpoint_metric_tau_s",
-            format!(
-                "expected {}, found {t}",
-                crate::control::METRIC_TAU_EXPECTED
-            ),
-        ));
-    }
+    crate::control::check_metric_tau_s(setpoint_metric_tau_s)
+        .map_err(|m| bad("setpoint_metric_tau_s", m))?;
     let mut sp = gait
         .setpoint_controller(setpoint_rate_hz)
         .ok_or(ScenarioError::NoNominal)?;
